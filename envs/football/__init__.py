@@ -1,0 +1,1 @@
+"""Google Research Football scenarios as PettingZoo parallel environments."""

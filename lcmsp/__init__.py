@@ -1,0 +1,3 @@
+"""LCMSP: language-conditioned multi-style policies."""
+
+__version__ = "0.1.0"

@@ -1,0 +1,1 @@
+"""The `lcmsp` subcommands, one module each."""

@@ -1,0 +1,1 @@
+"""Clients for large language models (the ``llm`` extra for the local one)."""

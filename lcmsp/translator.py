@@ -1,0 +1,146 @@
+"""The translator interface shared by DTP and TALAR.
+
+A translator turns an instruction into a *degree table* and the degree table
+into style parameters:
+
+* a Float parameter has a degree 0-10 and maps to ``degree / 10``;
+* an option group has an option index (0-based) or ``-1`` for no preference;
+  an index maps to a one-hot over the group's Bool parameters, ``-1`` to all
+  options off.
+
+Degree-table keys are parameter names for Float parameters and group names for
+option groups (``StyleSpec``). Missing entries take the neutral value (Float
+0.5, options off) and are reported in ``Translation.warnings``.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass, field
+from typing import Mapping, Protocol
+
+import numpy as np
+
+from envs.styles import FLOAT_NEUTRAL, StyleSpec, get_spec
+
+FLOAT_DEGREES = 10
+NO_PREFERENCE = -1
+
+
+@dataclass
+class Translation:
+    """What a translator made of one instruction."""
+
+    scenario: str
+    instruction: str
+    style: np.ndarray
+    degrees: dict[str, int]
+    translator: str
+    reasoning: str = ""
+    warnings: list[str] = field(default_factory=list)
+
+    def style_dict(self) -> dict[str, float]:
+        return get_spec(self.scenario).to_dict(self.style)
+
+    def to_json(self) -> dict:
+        return {
+            "scenario": self.scenario,
+            "instruction": self.instruction,
+            "translator": self.translator,
+            "degrees": dict(self.degrees),
+            "style": self.style_dict(),
+            "reasoning": self.reasoning,
+            "warnings": list(self.warnings),
+        }
+
+
+class Translator(Protocol):
+    """Anything that maps an instruction of a scenario to a :class:`Translation`."""
+
+    name: str
+
+    def translate(self, scenario: str, instruction: str) -> Translation: ...
+
+
+def degree_keys(spec: StyleSpec) -> list[str]:
+    """The keys of a complete degree table, in prompt order."""
+    return [p.name for p in spec.float_params] + [g.name for g in spec.groups]
+
+
+def neutral_degrees(spec: StyleSpec) -> dict[str, int]:
+    table = {p.name: FLOAT_DEGREES // 2 for p in spec.float_params}
+    table.update({g.name: NO_PREFERENCE for g in spec.groups})
+    return table
+
+
+def degrees_to_style(spec: StyleSpec, degrees: Mapping[str, int]) -> tuple[np.ndarray, list[str]]:
+    """Map a (possibly partial, possibly out-of-range) degree table to a valid style.
+
+    Returns the style vector and one warning per entry that was missing,
+    unknown or clamped; never raises for a bad value.
+    """
+    warnings: list[str] = []
+    style = spec.neutral().astype(np.float32)
+    groups = {g.name: g for g in spec.groups}
+    floats = {p.name for p in spec.float_params}
+    for key in degrees:
+        if key not in floats and key not in groups:
+            warnings.append(f"ignored unknown style {key!r}")
+    for name in floats:
+        if name not in degrees:
+            warnings.append(f"{name}: missing, set to neutral {FLOAT_NEUTRAL}")
+            continue
+        degree = int(degrees[name])
+        if not 0 <= degree <= FLOAT_DEGREES:
+            clamped = min(max(degree, 0), FLOAT_DEGREES)
+            warnings.append(f"{name}: degree {degree} outside 0-{FLOAT_DEGREES}, clamped to {clamped}")
+            degree = clamped
+        style[spec.index(name)] = degree / FLOAT_DEGREES
+    for name, group in groups.items():
+        if name not in degrees:
+            warnings.append(f"{name}: missing, set to no preference")
+            continue
+        option = int(degrees[name])
+        if option == NO_PREFERENCE:
+            continue
+        if not 0 <= option < len(group.options):
+            warnings.append(
+                f"{name}: option {option} not in -1..{len(group.options) - 1}, set to no preference"
+            )
+            continue
+        style[spec.index(group.options[option])] = 1.0
+    return spec.validate(style), warnings
+
+
+def style_to_degrees(spec: StyleSpec, style: np.ndarray) -> dict[str, int]:
+    """The degree table closest to a style (the inverse of :func:`degrees_to_style`).
+
+    A group with several active options (possible in non-exclusive groups)
+    reports its first active option.
+    """
+    style = spec.validate(style)
+    table = {p.name: int(round(float(style[spec.index(p.name)]) * FLOAT_DEGREES)) for p in spec.float_params}
+    for group in spec.groups:
+        active = [i for i, name in enumerate(group.options) if style[spec.index(name)] > 0.5]
+        table[group.name] = active[0] if active else NO_PREFERENCE
+    return table
+
+
+# Translators by the name the CLI gives them; values are "module:factory".
+_TRANSLATORS: dict[str, str] = {
+    "dtp": "lcmsp.dtp.translator:DTPTranslator.from_options",
+    "talar": "baselines.talar.translator:TalarTranslator.from_options",
+}
+
+
+def make_translator(name: str, **options) -> Translator:
+    """Build a translator by name; ``options`` are passed to its ``from_options``."""
+    try:
+        target = _TRANSLATORS[name]
+    except KeyError:
+        raise ValueError(f"unknown translator {name!r}; choose one of {', '.join(_TRANSLATORS)}") from None
+    module_name, attr_path = target.split(":")
+    obj = importlib.import_module(module_name)
+    for attr in attr_path.split("."):
+        obj = getattr(obj, attr)
+    return obj(**options)
