@@ -1,0 +1,241 @@
+"""Vector features, action masks and global state (paper appendix A.2, Table 4).
+
+Everything is computed once per team with numpy, for all of the team's agents
+at once, from a :class:`TeamView` (so from the team's own side of the pitch).
+
+Normalisation: x is kept in [-1, 1] and y is divided by 0.42, so positions lie
+in [-1, 1]; relative positions are halved in x and divided by 0.84 in y;
+distances are halved; player displacements per step are multiplied by 50 and
+the ball's by 20 (a fast run or a firm pass is then about 1); the ball's
+height is divided by 3.
+
+Per-player block (9 values, used for teammates, opponents and the nearest
+of each): position (2), position relative to the agent (2), displacement (2),
+speed (1), distance to the agent (1), tiredness (1). Player slots keep the
+engine's order, which the scenario fixes by role, so a slot's role is
+implicit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from envs.football import pitch
+from envs.football.engine import GAME_MODES, N_ACTIONS
+from envs.football.team_view import OWNER_NONE, OWNER_OPP, OWNER_OWN, TeamView
+
+N_ROLES = 10
+PLAYER_BLOCK = 9
+DIR_SCALE = 50.0
+BALL_DIR_SCALE = 20.0
+POS_SCALE = np.array([1.0, 1.0 / 0.42])
+REL_SCALE = np.array([0.5, 1.0 / 0.84])
+# A loose ball this close can be struck first time (about 1.5 m).
+KICK_REACH = 0.03
+
+A_SHORT_PASS, A_LONG_PASS, A_HIGH_PASS, A_SHOT = 11, 9, 10, 12
+A_SPRINT, A_RELEASE_DIRECTION, A_RELEASE_SPRINT = 13, 14, 15
+A_SLIDING, A_DRIBBLE, A_RELEASE_DRIBBLE = 16, 17, 18
+STICKY_SPRINT, STICKY_DRIBBLE = 8, 9
+
+
+@dataclass(frozen=True)
+class FeatureLayout:
+    """Where each group of Table 4 lies in the feature vector."""
+
+    n_own: int  # players per team, goalkeeper included
+    n_opp: int
+
+    @property
+    def groups(self) -> tuple[tuple[str, int], ...]:
+        players = self.n_own + self.n_opp
+        return (
+            ("controlling_player", 19),
+            ("ball", 18),
+            ("teammates", PLAYER_BLOCK * (self.n_own - 1)),
+            ("nearest_teammate", PLAYER_BLOCK),
+            ("opponents", PLAYER_BLOCK * self.n_opp),
+            ("nearest_opponent", PLAYER_BLOCK),
+            ("available_actions", N_ACTIONS),
+            ("match_state", 3 + len(GAME_MODES)),
+            ("offside", players),
+            ("cards", 2 * players),
+            ("sticky_actions", 10),
+            ("distance_to_ball", players - 1),
+            ("active_area", 6),
+            ("team_spacing", 1 if self.n_own - 1 >= 2 else 0),
+        )
+
+    @property
+    def dim(self) -> int:
+        return sum(size for _, size in self.groups)
+
+    def slices(self) -> dict[str, slice]:
+        out, start = {}, 0
+        for name, size in self.groups:
+            out[name] = slice(start, start + size)
+            start += size
+        return out
+
+    @property
+    def state_dim(self) -> int:
+        return 7 * (self.n_own + self.n_opp) + 9 + 3 + 3 + len(GAME_MODES)
+
+
+def _one_hot(index: np.ndarray, size: int) -> np.ndarray:
+    out = np.zeros((len(index), size))
+    out[np.arange(len(index)), index] = 1.0
+    return out
+
+
+class FeatureEncoder:
+    """Encodes a team's view into per-agent features and action masks."""
+
+    def __init__(self, layout: FeatureLayout, game_duration: int) -> None:
+        self.layout = layout
+        self.game_duration = float(game_duration)
+        n = layout.n_own
+        # others[c] = the teammates of player c, in order.
+        self._others = np.array([[j for j in range(n) if j != c] for c in range(n)], dtype=np.int64)
+        outfield = np.arange(1, n)
+        pairs = [(a, b) for i, a in enumerate(outfield) for b in outfield[i + 1:]]
+        self._pair_a = np.array([a for a, _ in pairs], dtype=np.int64)
+        self._pair_b = np.array([b for _, b in pairs], dtype=np.int64)
+
+    # ------------------------------------------------------------- pieces
+    def _players(self, pos: np.ndarray, direction: np.ndarray, tired: np.ndarray, me: np.ndarray) -> np.ndarray:
+        """(k, n, 9) per-player blocks of ``n`` players relative to ``k`` agents at ``me``."""
+        k, n = me.shape[0], pos.shape[0]
+        rel = pos[None, :, :] - me[:, None, :]
+        dist = np.sqrt((rel ** 2).sum(-1))
+        scaled_dir = direction * DIR_SCALE
+        speed = np.sqrt((scaled_dir ** 2).sum(-1))
+        static = np.concatenate([pos * POS_SCALE, scaled_dir, speed[:, None]], axis=1)  # (n, 5)
+        out = np.empty((k, n, PLAYER_BLOCK))
+        out[:, :, 0:2] = static[None, :, 0:2]
+        out[:, :, 2:4] = rel * REL_SCALE
+        out[:, :, 4:7] = static[None, :, 2:5]
+        out[:, :, 7] = dist * 0.5
+        out[:, :, 8] = tired[None, :]
+        return out
+
+    def spacing(self, view: TeamView) -> float:
+        """Mean distance between the team's outfield players (0 with fewer than two)."""
+        if len(self._pair_a) == 0:
+            return 0.0
+        delta = view.own_pos[self._pair_a] - view.own_pos[self._pair_b]
+        return float(np.sqrt((delta ** 2).sum(-1)).mean())
+
+    def _offside(self, view: TeamView) -> np.ndarray:
+        """1 for every player standing in an offside position (own team first)."""
+        ball_x = view.ball[0]
+        own_x, opp_x = view.own_pos[:, 0], view.opp_pos[:, 0]
+        # Own attackers go towards +x; the line is the opponents' second-last player.
+        opp_line = np.sort(opp_x)[-2] if len(opp_x) >= 2 else 1.0
+        own_off = (own_x > np.maximum(opp_line, max(ball_x, 0.0)))
+        own_line = np.sort(own_x)[1] if len(own_x) >= 2 else -1.0
+        opp_off = (opp_x < np.minimum(own_line, min(ball_x, 0.0)))
+        return np.concatenate([own_off, opp_off]).astype(np.float64)
+
+    def action_mask(self, view: TeamView, owns: np.ndarray, ball_dist: np.ndarray) -> np.ndarray:
+        """(k, 19) legal actions: kicks need the ball, sliding needs the opponent to have it, toggles need their state."""
+        k = len(owns)
+        sticky = view.sticky > 0
+        mask = np.ones((k, N_ACTIONS), dtype=np.int8)
+        can_kick = owns | ((view.owner == OWNER_NONE) & (ball_dist < KICK_REACH))
+        mask[:, A_LONG_PASS] = mask[:, A_HIGH_PASS] = mask[:, A_SHORT_PASS] = mask[:, A_SHOT] = can_kick
+        mask[:, A_SLIDING] = (view.owner != OWNER_OWN) and view.game_mode == 0
+        mask[:, A_SPRINT] = ~sticky[:, STICKY_SPRINT]
+        mask[:, A_RELEASE_SPRINT] = sticky[:, STICKY_SPRINT]
+        mask[:, A_DRIBBLE] = owns & ~sticky[:, STICKY_DRIBBLE]
+        mask[:, A_RELEASE_DRIBBLE] = sticky[:, STICKY_DRIBBLE]
+        mask[:, A_RELEASE_DIRECTION] = sticky[:, :8].any(axis=1)
+        return mask
+
+    def match_state(self, view: TeamView) -> np.ndarray:
+        out = np.zeros(3 + len(GAME_MODES))
+        out[0] = view.steps_left / self.game_duration
+        out[1] = min(view.score_own, 10) / 10.0
+        out[2] = min(view.score_opp, 10) / 10.0
+        out[3 + view.game_mode] = 1.0
+        return out
+
+    # ------------------------------------------------------------- encode
+    def encode(self, view: TeamView) -> tuple[np.ndarray, np.ndarray]:
+        """Features (k, dim) float32 and action masks (k, 19) int8 for the team's k agents."""
+        c = view.controlled
+        k = len(c)
+        me = view.own_pos[c]
+        ball2 = view.ball[:2]
+        own_ball_dist = np.sqrt(((view.own_pos - ball2) ** 2).sum(-1))
+        opp_ball_dist = np.sqrt(((view.opp_pos - ball2) ** 2).sum(-1))
+        my_ball_dist = own_ball_dist[c]
+        owns = (view.owner == OWNER_OWN) & (view.owner_player == c)
+
+        own_blocks = self._players(view.own_pos, view.own_dir, view.own_tired, me)  # (k, n, 9)
+        opp_blocks = self._players(view.opp_pos, view.opp_dir, view.opp_tired, me)  # (k, m, 9)
+        others = self._others[c]  # (k, n-1)
+        mates = np.take_along_axis(own_blocks, others[:, :, None], axis=1)
+        rows = np.arange(k)
+        nearest_mate = mates[rows, mates[:, :, 7].argmin(axis=1)]
+        nearest_opp = opp_blocks[rows, opp_blocks[:, :, 7].argmin(axis=1)]
+
+        my_dir = view.own_dir[c] * DIR_SCALE
+        goal_dist = np.sqrt((me[:, 0] - 1.0) ** 2 + me[:, 1] ** 2)
+        controlling = np.concatenate([
+            me * POS_SCALE, my_dir, np.sqrt((my_dir ** 2).sum(-1))[:, None],
+            _one_hot(view.own_roles[c], N_ROLES), view.own_tired[c][:, None],
+            owns[:, None], (my_ball_dist * 0.5)[:, None], (goal_dist * 0.5)[:, None],
+        ], axis=1)
+
+        ball_dir = view.ball_dir * BALL_DIR_SCALE
+        owner_one_hot = np.zeros(3)
+        owner_one_hot[{OWNER_NONE: 0, OWNER_OWN: 1, OWNER_OPP: 2}[view.owner]] = 1.0
+        ball_shared = np.concatenate([
+            view.ball * np.array([1.0, 1.0 / 0.42, 1.0 / 3.0]), ball_dir, [np.sqrt((ball_dir ** 2).sum())],
+            view.ball_rot,
+        ])
+        ball_rel = (ball2[None, :] - me) * REL_SCALE
+        in_box = float(pitch.in_penalty_area(view.ball[0], view.ball[1]))
+        ball = np.concatenate([
+            np.broadcast_to(ball_shared, (k, 10)), ball_rel, (my_ball_dist * 0.5)[:, None],
+            np.broadcast_to(owner_one_hot, (k, 3)), owns[:, None], np.full((k, 1), in_box),
+        ], axis=1)
+
+        mask = self.action_mask(view, owns, my_ball_dist)
+        team_shared = np.concatenate([
+            self.match_state(view), self._offside(view),
+            view.own_yellow, view.opp_yellow, ~view.own_active, ~view.opp_active,
+        ])
+        ball_dists = np.concatenate([own_ball_dist[others], np.broadcast_to(opp_ball_dist, (k, len(opp_ball_dist)))],
+                                    axis=1) * 0.5
+        area = np.concatenate([_one_hot(pitch.third_index(me[:, 0]), 3), _one_hot(pitch.channel_index(me[:, 1]), 3)],
+                              axis=1)
+        n_match = 3 + len(GAME_MODES)
+        parts = [
+            controlling, ball, mates.reshape(k, -1), nearest_mate, opp_blocks.reshape(k, -1), nearest_opp,
+            mask, np.broadcast_to(team_shared[:n_match], (k, n_match)),
+            np.broadcast_to(team_shared[n_match:], (k, len(team_shared) - n_match)),
+            view.sticky, ball_dists, area,
+        ]
+        if self.layout.n_own - 1 >= 2:
+            parts.append(np.full((k, 1), self.spacing(view)))
+        features = np.concatenate(parts, axis=1).astype(np.float32)
+        return features, mask
+
+    def state(self, view: TeamView) -> np.ndarray:
+        """The global state from the team's side: every player, the ball, possession and the match."""
+        def team(pos, direction, tired, active, yellow):
+            return np.concatenate([pos * POS_SCALE, direction * DIR_SCALE, tired[:, None], active[:, None],
+                                   yellow[:, None]], axis=1).reshape(-1)
+
+        owner_one_hot = np.zeros(3)
+        owner_one_hot[{OWNER_NONE: 0, OWNER_OWN: 1, OWNER_OPP: 2}[view.owner]] = 1.0
+        return np.concatenate([
+            team(view.own_pos, view.own_dir, view.own_tired, view.own_active, view.own_yellow),
+            team(view.opp_pos, view.opp_dir, view.opp_tired, view.opp_active, view.opp_yellow),
+            view.ball * np.array([1.0, 1.0 / 0.42, 1.0 / 3.0]), view.ball_dir * BALL_DIR_SCALE, view.ball_rot,
+            owner_one_hot, self.match_state(view),
+        ]).astype(np.float32)

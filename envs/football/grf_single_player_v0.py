@@ -1,0 +1,8 @@
+"""GRF single-player: one agent and its goalkeeper against one AI player and a keeper, random starts, 400 steps."""
+
+from envs.football._module import module_functions
+from envs.football.scenarios import SINGLE_PLAYER as SCENARIO
+
+env, raw_env, parallel_env = module_functions(SCENARIO)
+
+__all__ = ["SCENARIO", "env", "parallel_env", "raw_env"]

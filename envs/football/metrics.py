@@ -1,0 +1,104 @@
+"""Per-team episode statistics and in-game metrics (paper Table 12).
+
+:class:`TeamStats` is the *episode record* of one team: the environment
+updates it from each step's events, reports :meth:`TeamStats.metrics` in
+``infos`` at the episode's end, and the success criteria of
+:mod:`envs.football.success` judge it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+from envs.football.events import StepEvents
+
+MOVE_KINDS = ("run", "dribble", "sprint")
+
+
+@dataclass
+class TeamStats:
+    """Counts and sums over one episode, for one team."""
+
+    steps: int = 0
+    goals_for: int = 0
+    goals_against: int = 0
+    result: int = 0
+    shots: int = 0
+    shots_goal_area: int = 0
+    shots_penalty_area: int = 0
+    goal_shot_zones: list[str | None] = field(default_factory=list)
+    passes: int = 0
+    hold_steps: int = 0
+    possession_won: int = 0
+    possession_lost: int = 0
+    moves: dict[str, int] = field(default_factory=lambda: dict.fromkeys(MOVE_KINDS, 0))
+    sum_x: float = 0.0
+    sum_y: float = 0.0
+    sum_spacing: float = 0.0
+
+    def update(self, events: StepEvents) -> None:
+        self.steps += 1
+        self.goals_for += events.goals_for
+        self.goals_against += events.goals_against
+        if events.match_over:
+            self.result = events.result
+        if events.shot_zone is not None:
+            self.shots += 1
+            self.shots_goal_area += events.shot_zone == "goal_area"
+            self.shots_penalty_area += events.shot_zone == "penalty_area"
+        if events.goals_for:
+            self.goal_shot_zones.extend([events.goal_shot_zone] * events.goals_for)
+        self.passes += events.pass_completed
+        self.hold_steps += events.holds_ball
+        self.possession_won += events.possession_won
+        self.possession_lost += events.possession_lost
+        if events.carrier_move is not None:
+            self.moves[events.carrier_move] += 1
+        self.sum_x += events.mean_x
+        self.sum_y += events.mean_y
+        self.sum_spacing += events.spacing
+
+    # ------------------------------------------------------------ summaries
+    @property
+    def mean_x(self) -> float:
+        return self.sum_x / max(self.steps, 1)
+
+    @property
+    def mean_y(self) -> float:
+        return self.sum_y / max(self.steps, 1)
+
+    @property
+    def hold_ratio(self) -> float:
+        return self.hold_steps / max(self.steps, 1)
+
+    def move_ratio(self, kind: str) -> float:
+        total = sum(self.moves.values())
+        return self.moves[kind] / total if total else 0.0
+
+    def metrics(self) -> dict[str, float]:
+        """The in-game metrics of Table 12, plus mean positions."""
+        return {
+            "win": float(self.result > 0),
+            "draw": float(self.result == 0),
+            "loss": float(self.result < 0),
+            "score": float(self.goals_for),
+            "goals_conceded": float(self.goals_against),
+            "shots": float(self.shots),
+            "passes": float(self.passes),
+            "hold_ball": self.hold_ratio,
+            "goal_area_shots": float(self.shots_goal_area),
+            "penalty_area_shots": float(self.shots_penalty_area),
+            "possession_won": float(self.possession_won),
+            "possession_lost": float(self.possession_lost),
+            "spacing": self.sum_spacing / max(self.steps, 1),
+            # Table 12 reports formation in [0, 1]: 0 on the own goal line, 1 on the opponent's.
+            "formation": (self.mean_x + 1.0) / 2.0,
+            "run_ratio": self.move_ratio("run"),
+            "dribble_ratio": self.move_ratio("dribble"),
+            "sprint_ratio": self.move_ratio("sprint"),
+            "mean_x": self.mean_x,
+            "mean_y": self.mean_y,
+        }
+
+    def to_json(self) -> dict:
+        return asdict(self)

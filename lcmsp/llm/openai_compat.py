@@ -1,0 +1,85 @@
+"""A client for OpenAI-compatible chat-completion servers.
+
+One protocol covers OpenAI itself and the local servers that copy it: Ollama,
+vLLM, llama.cpp's ``llama-server`` and LM Studio. The request is
+``POST {base_url}/chat/completions``; the answer's text is
+``choices[0].message.content``.
+
+The API key is read from an environment variable at each request and kept in
+no attribute, so it cannot leak through ``repr``, logs or pickles. Local
+servers need no key: without one, no ``Authorization`` header is sent.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Mapping, Sequence
+
+from lcmsp.llm.base import LLMError
+from lcmsp.llm.retry import RetryPolicy, call_with_retries
+from lcmsp.llm.transport import post_json
+
+OPENAI_BASE_URL = "https://api.openai.com/v1"
+OPENAI_KEY_ENV = "OPENAI_API_KEY"
+
+
+class OpenAICompatClient:
+    """Chat completions over HTTP (the :class:`~lcmsp.llm.base.LLMClient` protocol)."""
+
+    def __init__(
+        self,
+        model: str,
+        base_url: str = OPENAI_BASE_URL,
+        api_key_env: str | None = OPENAI_KEY_ENV,
+        retry: RetryPolicy = RetryPolicy(),
+        require_key: bool = False,
+    ) -> None:
+        if not model:
+            raise ValueError("an OpenAI-compatible client needs a model name, e.g. openai:gpt-4o")
+        if not base_url.startswith(("http://", "https://")):
+            raise ValueError(f"base URL {base_url!r} must start with http:// or https://")
+        self.model = model
+        self.base_url = base_url.rstrip("/")
+        self.api_key_env = api_key_env
+        self.retry = retry
+        self.require_key = require_key
+
+    def __repr__(self) -> str:
+        return f"OpenAICompatClient(model={self.model!r}, base_url={self.base_url!r}, api_key_env={self.api_key_env!r})"
+
+    def chat(
+        self,
+        messages: Sequence[Mapping[str, str]],
+        *,
+        temperature: float = 0.0,
+        max_tokens: int | None = None,
+    ) -> str:
+        """Send ``messages`` and return the model's reply text."""
+        key = os.environ.get(self.api_key_env) if self.api_key_env else None
+        if self.require_key and not key:
+            raise LLMError(f"{self.base_url} needs an API key: set the environment variable {self.api_key_env}")
+        headers = {"Authorization": f"Bearer {key}"} if key else {}
+        body: dict = {"model": self.model, "messages": [dict(m) for m in messages], "temperature": temperature}
+        if max_tokens is not None:
+            body["max_tokens"] = max_tokens
+        url = f"{self.base_url}/chat/completions"
+        payload = call_with_retries(
+            lambda: post_json(url, body, headers, timeout_s=self.retry.timeout_s, secrets=(key,)),
+            self.retry,
+            what=f"chat completion with {self.model} at {self.base_url}",
+        )
+        return _reply_text(payload, url)
+
+
+def _reply_text(payload: dict, url: str) -> str:
+    try:
+        choice = payload["choices"][0]
+        content = choice["message"]["content"]
+    except (KeyError, IndexError, TypeError):
+        raise LLMError(f"{url} answered without choices[0].message.content; is it an OpenAI-compatible server?") from None
+    if isinstance(content, list):  # some servers send content parts
+        content = "".join(part.get("text", "") for part in content if isinstance(part, dict))
+    if not isinstance(content, str) or not content.strip():
+        reason = choice.get("finish_reason") if isinstance(choice, dict) else None
+        raise LLMError(f"{url} sent an empty reply (finish_reason={reason!r})")
+    return content
