@@ -74,14 +74,20 @@ def head_layout(heads: tuple[Head, ...]) -> list[list]:
 class HeadsConfig:
     """Shape of the trained layer."""
 
-    hidden: int = 128
-    """Width of the shared fully connected layer; 0 puts the heads straight on the pooler output."""
+    hidden: int = 0
+    """Width of an optional hidden layer; 0 (the paper's reading) is one FC layer whose outputs are the heads."""
     dropout: float = 0.1
     """Dropout on the pooler output and the hidden layer while training."""
 
 
 class TalarHeads(nn.Module):
-    """Pooler output -> shared FC layer -> one logit vector per head."""
+    """Encoder vector -> standardisation -> FC layer -> one logit vector per head.
+
+    The standardisation (per-feature mean and spread of the training vectors)
+    is fitted once before training and saved with the weights: BERT pooler
+    outputs are tanh values of very different scales, and without it a single
+    linear layer trains slowly and unevenly.
+    """
 
     def __init__(self, input_dim: int, heads: tuple[Head, ...], config: HeadsConfig | None = None) -> None:
         super().__init__()
@@ -98,9 +104,17 @@ class TalarHeads(nn.Module):
             self.trunk = nn.Dropout(self.config.dropout)
             width = input_dim
         self.outputs = nn.ModuleList(nn.Linear(width, head.n_classes) for head in heads)
+        self.register_buffer("input_mean", torch.zeros(input_dim))
+        self.register_buffer("input_scale", torch.ones(input_dim))
+
+    def fit_standardisation(self, pooled: np.ndarray) -> None:
+        """Set the input standardisation from training vectors (n, input_dim)."""
+        x = torch.as_tensor(pooled, dtype=torch.float32)
+        self.input_mean.copy_(x.mean(dim=0))
+        self.input_scale.copy_(x.std(dim=0, unbiased=False).clamp_min(1e-6))
 
     def forward(self, pooled: torch.Tensor) -> list[torch.Tensor]:
-        features = self.trunk(pooled)
+        features = self.trunk((pooled - self.input_mean) / self.input_scale)
         return [output(features) for output in self.outputs]
 
     @torch.no_grad()

@@ -95,7 +95,7 @@ class EmbeddingCache:
         self._vectors: dict[str, np.ndarray] = {}
         self._file: Path | None = None
         if cache_dir is not None:
-            tag = f"{encoder.identity['fingerprint']}-{encoder.config.max_tokens}"
+            tag = f"{encoder.identity['fingerprint']}-{encoder.config.pooling}-{encoder.config.max_tokens}"
             self._file = Path(cache_dir) / f"talar-embeddings-{tag}.npz"
             if self._file.is_file():
                 with np.load(self._file) as stored:
@@ -219,6 +219,7 @@ def train_talar(
     module = TalarHeads(encoder.dim, build_heads(spec), config.heads)
     train_y, val_y = (head_labels(module, p) for p in (parts.train, parts.val))
     train_x, val_x, test_x = (cache.embed([r.text for r in p]) for p in (parts.train, parts.val, parts.test))
+    module.fit_standardisation(train_x)
     epochs, best = fit_heads(module, train_x, train_y, val_x, val_y, config)
     classes, _ = module.predict(test_x)
     test = score(module, classes, parts.test)

@@ -27,6 +27,11 @@ def default_model_path(scenario: str) -> Path:
 def check_encoder(model: TalarModel, encoder: FrozenEncoder) -> None:
     """Refuse an encoder other than the one the heads were trained on."""
     trained, given = model.encoder, encoder.identity
+    if trained.get("pooling", "pooler") != given["pooling"]:
+        raise ValueError(
+            f"the TALAR heads for {model.scenario} were trained on {trained.get('pooling')!r} pooling, "
+            f"the encoder given uses {given['pooling']!r}"
+        )
     if trained.get("fingerprint") != given["fingerprint"] or trained.get("hidden_size") != given["hidden_size"]:
         raise ValueError(
             f"the TALAR heads for {model.scenario} were trained on encoder {trained.get('name')!r} "
@@ -69,7 +74,7 @@ class TalarTranslator:
         model = load_model(path)
         if model.scenario != scenario:
             raise ValueError(f"{path} holds a TALAR model for {model.scenario!r}, not {scenario!r}")
-        config = EncoderConfig(path=encoder_path)
+        config = EncoderConfig(path=encoder_path, pooling=str(model.encoder.get("pooling", "pooler")))
         config.max_tokens = int(max_tokens or model.meta.get("max_tokens", config.max_tokens))
         return cls(model, FrozenEncoder(config))
 

@@ -1,12 +1,19 @@
 """The Google Research Football engine, driven directly.
 
-We step gfootball's ``FootballEnvCore`` rather than its ``FootballEnv``
-wrapper: the wrapper deep-copies and, for right-side players, rotates the whole
-raw observation once per controlled player, work our feature encoder does
-once per team with numpy. What stays from the wrapper is its contract for
-right-side agents: they see the pitch mirrored, so their directional actions
-and sticky-action bits are mirrored here too (gfootball does the same in
-``FootballEnv._get_actions``).
+gfootball's ``FootballEnv`` wraps its ``FootballEnvCore``, and both do
+per-step Python work that a training env does not need: the wrapper
+deep-copies (and for right-side players rotates) the raw observation once per
+controlled player, and the core deep-copies it again into a trace used only
+for dumps and videos. :class:`Engine` builds gfootball's core (so the C++
+engine, its scenario builder and its raw observation are stock) but steps the
+game itself with the engine's own calls (``perform_action``, ``step``, the
+core's observation reader) and keeps the core's episode rules: the game ends
+after ``game_duration`` steps, or at a goal when the scenario says so, and a
+restart that agents stall for ``STALL_STEPS`` steps is forced.
+
+What stays from the wrapper is its contract for right-side agents: they see
+the pitch mirrored, so their directional actions and sticky-action bits are
+mirrored here too (gfootball does the same in ``FootballEnv._get_actions``).
 
 Custom scenarios are registered as in-memory modules under
 ``gfootball.scenarios.<level>``, which is where gfootball's scenario builder
@@ -43,6 +50,9 @@ MIRROR_STICKY = np.array([4, 5, 6, 7, 0, 1, 2, 3, 8, 9], dtype=np.int64)
 
 RawObservation = dict[str, Any]
 
+STALL_STEPS = 20  # steps of stopped play after which a restart is forced
+_SHORT_PASS, _LEFT, _RIGHT = 11, 1, 5
+
 
 def register_scenario(level: str, build_scenario: Callable[[Any], None]) -> None:
     """Make ``build_scenario(builder)`` loadable by gfootball as ``level``."""
@@ -76,8 +86,16 @@ class Engine:
             "game_engine_random_seed": 0,
             "reverse_team_processing": False,
         })
+        from gfootball.env import football_action_set
+        from gfootball_engine import GameState
+
         self.n_left, self.n_right = n_left, n_right
         self._core = football_env_core.FootballEnvCore(self._config)
+        self._game = self._core._env
+        self._game_done = GameState.game_done
+        self._backend = [a._backend_action for a in football_action_set.action_set_dict["v2"]]
+        self._sides = [True] * n_left + [False] * n_right
+        self._slots = list(range(n_left)) + list(range(n_right))
         self.done = True
 
     def reset(self, seed: int) -> RawObservation:
@@ -87,15 +105,48 @@ class Engine:
         self._config["game_engine_random_seed"] = int(seed) % 2_000_000_000
         self._config["reverse_team_processing"] = bool(seed % 2)
         self._core.reset()
+        self._game.waiting_for_game_count = 0
         self.done = False
         return self._core._observation
 
     def step(self, left_actions: np.ndarray, right_actions: np.ndarray) -> RawObservation:
         """Advance one step (100 ms of game time); right-side actions are in their mirrored frame."""
+        if self.done:
+            raise RuntimeError("the episode is over; reset the engine first")
+        game, core = self._game, self._core
         actions = np.concatenate([left_actions, MIRROR_ACTION[right_actions]]).tolist()
-        observation, _, done, _ = self._core.step(actions)
-        self.done = bool(done)
+        stalled = game.waiting_for_game_count
+        if stalled >= STALL_STEPS:
+            actions = self._unstall(actions, stalled, core._observation)
+        for action, left, slot in zip(actions, self._sides, self._slots):
+            game.perform_action(self._backend[action], left, slot)
+        while True:
+            game.step()
+            if core._retrieve_observation():
+                break
+        observation = core._observation
+        config = game.config
+        if observation["game_mode"] != 0:
+            game.waiting_for_game_count = stalled + 1
+        else:
+            game.waiting_for_game_count = 0
+        scored = observation["score"][0] > 0 or observation["score"][1] > 0
+        if core._step >= config.game_duration or (config.end_episode_on_score and scored):
+            game.state = self._game_done
+            self.done = True
         return observation
+
+    def _unstall(self, actions: list[int], stalled: int, observation: RawObservation) -> list[int]:
+        """Force a restart that agents hold up: everyone short-passes once, then the taker walks sideways."""
+        if stalled == STALL_STEPS:
+            return [_SHORT_PASS] * len(actions)
+        forced = [0] * len(actions)
+        owner_team = observation["ball_owned_team"]
+        for index, (left, slot) in enumerate(zip(self._sides, self._slots)):
+            controlled = observation["left_agent_controlled_player" if left else "right_agent_controlled_player"]
+            if owner_team == (0 if left else 1) and controlled[slot] == observation["ball_owned_player"]:
+                forced[index] = _LEFT if (stalled < STALL_STEPS + 10) == left else _RIGHT
+        return forced
 
     def close(self) -> None:
         if self._core is not None:

@@ -119,12 +119,12 @@ class StraightRoadNetwork(RoadNetwork):
         return best_index
 
 
-class _LaneIndex:
-    """Where every road object sits on every lane, frozen for one act phase.
+class NeighbourIndex:
+    """Where every road object sits on every lane, frozen at construction.
 
-    Positions do not change while vehicles decide their actions, so one pass of
-    numpy over all objects replaces the per-query scans of
-    :meth:`Road.neighbour_vehicles`.
+    Positions do not change while vehicles decide their actions, so one numpy
+    pass over all objects per act phase replaces the per-query scans of
+    :meth:`Road.neighbour_vehicles`. Valid until any object moves.
     """
 
     def __init__(self, road: Road) -> None:
@@ -198,11 +198,11 @@ class IndexedRoad(Road):
         if not lanes or not all(_is_axis_lane(lane) for lane in lanes):
             raise ValueError("IndexedRoad needs a network of straight lanes along the x axis (the highway road)")
         super().__init__(network, *args, **kwargs)
-        self._index: _LaneIndex | None = None
+        self._index: NeighbourIndex | None = None
 
     def act(self) -> None:
         """Decide every vehicle's action, with neighbour queries served from a frozen index."""
-        self._index = _LaneIndex(self)
+        self._index = NeighbourIndex(self)
         try:
             super().act()
         finally:

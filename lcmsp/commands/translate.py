@@ -78,6 +78,8 @@ def run(args: argparse.Namespace) -> int:
     from_cache = bool(getattr(translator, "last_from_cache", False))
     if args.json:
         payload = translation.to_json()
+        # float32 -> float gives 0.30000001192092896; six decimals read back as the same float32
+        payload["style"] = {name: round(value, 6) for name, value in payload["style"].items()}
         payload["from_cache"] = from_cache
         client = getattr(translator, "client", None)
         if client is not None:

@@ -67,7 +67,7 @@ class AnthropicClient:
         headers = {"x-api-key": key, "anthropic-version": ANTHROPIC_VERSION}
         url = f"{self.base_url}/v1/messages"
         payload = call_with_retries(
-            lambda: post_json(url, body, headers, timeout_s=self.retry.timeout_s, secrets=(key,)),
+            lambda: post_json(url, body, headers, timeout_s=self.retry.timeout_s, secrets=(key,), key_env=self.api_key_env),
             self.retry,
             what=f"Anthropic message with {self.model}",
         )

@@ -33,6 +33,7 @@ class RecordedRequest:
 
     path: str
     headers: dict[str, str]
+    """Header names in lower case (HTTP names are case-insensitive)."""
     body: dict
 
 
@@ -49,7 +50,9 @@ class LoopbackLLMServer:
         self._lock = threading.Lock()
         self._server = ThreadingHTTPServer(("127.0.0.1", 0), self._handler_class())
         self._server.daemon_threads = True
-        self._thread = threading.Thread(target=self._server.serve_forever, name="loopback-llm", daemon=True)
+        self._thread = threading.Thread(
+            target=self._server.serve_forever, kwargs={"poll_interval": 0.02}, name="loopback-llm", daemon=True
+        )
 
     @property
     def root_url(self) -> str:
@@ -86,7 +89,7 @@ class LoopbackLLMServer:
                 except json.JSONDecodeError:
                     return self._send(400, {"error": {"message": "body is not JSON"}})
                 with server._lock:
-                    server.requests.append(RecordedRequest(self.path, dict(self.headers.items()), body))
+                    server.requests.append(RecordedRequest(self.path, {k.lower(): v for k, v in self.headers.items()}, body))
                     status = server.fail_next.pop(0) if server.fail_next else None
                 if status is not None:
                     extra = {"Retry-After": "0"} if status == 429 else {}

@@ -64,7 +64,7 @@ class OpenAICompatClient:
             body["max_tokens"] = max_tokens
         url = f"{self.base_url}/chat/completions"
         payload = call_with_retries(
-            lambda: post_json(url, body, headers, timeout_s=self.retry.timeout_s, secrets=(key,)),
+            lambda: post_json(url, body, headers, timeout_s=self.retry.timeout_s, secrets=(key,), key_env=self.api_key_env),
             self.retry,
             what=f"chat completion with {self.model} at {self.base_url}",
         )

@@ -40,11 +40,13 @@ def post_json(
     *,
     timeout_s: float,
     secrets: Iterable[str | None] = (),
+    key_env: str | None = None,
 ) -> dict:
     """POST ``body`` as JSON and return the decoded JSON answer.
 
     Raises :class:`TransientLLMError` for failures that may pass (time-out,
     connection refused, 408/409/429/5xx) and :class:`LLMError` otherwise.
+    ``key_env`` names the variable the key came from, for the hint on a 401.
     """
     secrets = tuple(secrets)
     data = json.dumps(body).encode("utf-8")
@@ -61,7 +63,7 @@ def post_json(
         message = f"{url} answered HTTP {error.code}: {detail}"
         if error.code in (408, 409, 429) or error.code >= 500:
             raise TransientLLMError(message, _retry_after_s(error)) from None
-        raise LLMError(message + _hint_for(error.code)) from None
+        raise LLMError(message + _hint_for(error.code, key_env)) from None
     except (TimeoutError, socket.timeout):
         raise TransientLLMError(f"{url} did not answer within {timeout_s:g} s") from None
     except urllib.error.URLError as error:
@@ -105,9 +107,10 @@ def _retry_after_s(error: urllib.error.HTTPError) -> float | None:
         return None
 
 
-def _hint_for(status: int) -> str:
+def _hint_for(status: int, key_env: str | None) -> str:
     if status in (401, 403):
-        return " (check the API key's environment variable)"
+        where = f"${key_env}" if key_env else "an environment variable (option key_env=NAME)"
+        return f" (check the API key in {where})"
     if status == 404:
         return " (check the base URL, which usually ends in /v1, and the model name)"
     return ""

@@ -1,0 +1,93 @@
+"""The OpenAI-compatible client against a loopback server speaking /v1/chat/completions."""
+
+from __future__ import annotations
+
+import logging
+
+import pytest
+
+from lcmsp.llm.base import LLMError
+from lcmsp.llm.loopback import LoopbackLLMServer
+from lcmsp.llm.openai_compat import OpenAICompatClient
+from lcmsp.llm.retry import RetryPolicy
+
+FAST = RetryPolicy(timeout_s=5, attempts=3, backoff_s=0.0)
+MESSAGES = [{"role": "system", "content": "be brief"}, {"role": "user", "content": "hello"}]
+SECRET = "sk-test-0123456789abcdef"
+
+
+def test_request_follows_the_protocol_and_reply_is_returned(monkeypatch) -> None:
+    monkeypatch.setenv("TEST_OPENAI_KEY", SECRET)
+    with LoopbackLLMServer(lambda body: f"echo {body['messages'][-1]['content']}", api_key=SECRET) as server:
+        client = OpenAICompatClient("tiny-model", server.base_url, "TEST_OPENAI_KEY", FAST)
+        assert client.chat(MESSAGES, temperature=0.3, max_tokens=50) == "echo hello"
+    (request,) = server.requests
+    assert request.path == "/v1/chat/completions"
+    assert request.headers["authorization"] == f"Bearer {SECRET}"
+    assert request.body == {"model": "tiny-model", "messages": MESSAGES, "temperature": 0.3, "max_tokens": 50}
+
+
+def test_no_key_sends_no_authorization_header(monkeypatch) -> None:
+    monkeypatch.delenv("TEST_OPENAI_KEY", raising=False)
+    with LoopbackLLMServer("hi") as server:
+        OpenAICompatClient("m", server.base_url, "TEST_OPENAI_KEY", FAST).chat(MESSAGES)
+    assert "authorization" not in server.requests[0].headers
+
+
+def test_transient_failures_are_retried() -> None:
+    with LoopbackLLMServer("finally") as server:
+        server.fail_next = [503, 429]
+        assert OpenAICompatClient("m", server.base_url, None, FAST).chat(MESSAGES) == "finally"
+    assert len(server.requests) == 3
+
+
+def test_retries_give_up_with_the_count() -> None:
+    with LoopbackLLMServer("never") as server:
+        server.fail_next = [500, 502, 503]
+        with pytest.raises(LLMError, match="failed after 3 tries: .*HTTP 503"):
+            OpenAICompatClient("m", server.base_url, None, FAST).chat(MESSAGES)
+    assert len(server.requests) == 3
+
+
+def test_wrong_key_is_not_retried_and_never_shown(monkeypatch, caplog) -> None:
+    caplog.set_level(logging.DEBUG)
+    monkeypatch.setenv("TEST_OPENAI_KEY", SECRET)
+    with LoopbackLLMServer("hi", api_key="sk-the-right-one") as server:
+        client = OpenAICompatClient("m", server.base_url, "TEST_OPENAI_KEY", FAST)
+        with pytest.raises(LLMError) as raised:
+            client.chat(MESSAGES)
+    assert len(server.requests) == 1
+    message = str(raised.value)
+    assert "HTTP 401" in message and "TEST_OPENAI_KEY" in message
+    assert SECRET not in message and SECRET not in repr(client) and SECRET not in caplog.text
+    assert "[redacted]" in message  # the server echoed the key; the client blanked it
+
+
+def test_time_out_is_retried_then_reported() -> None:
+    with LoopbackLLMServer("slow", delay_s=1.0) as server:
+        client = OpenAICompatClient("m", server.base_url, None, RetryPolicy(timeout_s=0.2, attempts=2, backoff_s=0))
+        with pytest.raises(LLMError, match="failed after 2 tries: .*did not answer within 0.2 s"):
+            client.chat(MESSAGES)
+    assert len(server.requests) == 2
+
+
+def test_unreachable_server_is_a_clear_error() -> None:
+    with LoopbackLLMServer("x") as server:
+        url = server.base_url
+    client = OpenAICompatClient("m", url, None, RetryPolicy(timeout_s=1, attempts=1))
+    with pytest.raises(LLMError, match=r"cannot reach http://127\.0\.0\.1:\d+/v1/chat/completions"):
+        client.chat(MESSAGES)
+
+
+def test_official_endpoint_requires_a_key(monkeypatch) -> None:
+    monkeypatch.delenv("OPENAI_API_KEY", raising=False)
+    client = OpenAICompatClient("gpt-4o", require_key=True)
+    with pytest.raises(LLMError, match="set the environment variable OPENAI_API_KEY"):
+        client.chat(MESSAGES)
+
+
+def test_wrong_path_hints_at_the_base_url() -> None:
+    with LoopbackLLMServer("x") as server:
+        client = OpenAICompatClient("m", server.root_url + "/api", None, FAST)
+        with pytest.raises(LLMError, match="HTTP 404.*check the base URL"):
+            client.chat(MESSAGES)
