@@ -96,6 +96,7 @@ class Engine:
         self._backend = [a._backend_action for a in football_action_set.action_set_dict["v2"]]
         self._sides = [True] * n_left + [False] * n_right
         self._slots = list(range(n_left)) + list(range(n_right))
+        self.steps = 0
         self.done = True
 
     def reset(self, seed: int) -> RawObservation:
@@ -106,6 +107,7 @@ class Engine:
         self._config["reverse_team_processing"] = bool(seed % 2)
         self._core.reset()
         self._game.waiting_for_game_count = 0
+        self.steps = 0
         self.done = False
         return self._core._observation
 
@@ -126,12 +128,13 @@ class Engine:
                 break
         observation = core._observation
         config = game.config
+        self.steps += 1
         if observation["game_mode"] != 0:
             game.waiting_for_game_count = stalled + 1
         else:
             game.waiting_for_game_count = 0
         scored = observation["score"][0] > 0 or observation["score"][1] > 0
-        if core._step >= config.game_duration or (config.end_episode_on_score and scored):
+        if self.steps >= config.game_duration or (config.end_episode_on_score and scored):
             game.state = self._game_done
             self.done = True
         return observation

@@ -79,7 +79,9 @@ class EventDetector:
         prev = self._prev
         self._prev = views
         events = [self._team_basics(view, match_over) for view in views]
-        if prev is None:
+        if prev is None:  # the episode's first observation: only remember who has the ball
+            if views[0].owner != OWNER_NONE:
+                self._last_owner = (0 if views[0].owner == OWNER_OWN else 1, views[0].owner_player)
             return events
         for side in (0, 1):
             gained = views[side].score_own - prev[side].score_own

@@ -5,8 +5,10 @@ at once, from a :class:`TeamView` (so from the team's own side of the pitch).
 
 Normalisation: x is kept in [-1, 1] and y is divided by 0.42, so positions lie
 in [-1, 1]; relative positions are halved in x and divided by 0.84 in y;
-distances are halved; player displacements per step are multiplied by 50 and
-the ball's by 20 (a fast run or a firm pass is then about 1); the ball's
+distances are halved; player displacements per step are multiplied by 50
+(a sprint is then about 1); the ball's displacement per step is multiplied by
+10 across the pitch and by 2.5 vertically (a shot is then about 1) and clipped
+to [-3, 3], since a deflection can briefly move it much faster; the ball's
 height is divided by 3.
 
 Per-player block (9 values, used for teammates, opponents and the nearest
@@ -29,7 +31,8 @@ from envs.football.team_view import OWNER_NONE, OWNER_OPP, OWNER_OWN, TeamView
 N_ROLES = 10
 PLAYER_BLOCK = 9
 DIR_SCALE = 50.0
-BALL_DIR_SCALE = 20.0
+BALL_DIR_SCALE = np.array([10.0, 10.0, 2.5])
+BALL_DIR_CLIP = 3.0
 POS_SCALE = np.array([1.0, 1.0 / 0.42])
 REL_SCALE = np.array([0.5, 1.0 / 0.84])
 # A loose ball this close can be struck first time (about 1.5 m).
@@ -190,11 +193,11 @@ class FeatureEncoder:
             owns[:, None], (my_ball_dist * 0.5)[:, None], (goal_dist * 0.5)[:, None],
         ], axis=1)
 
-        ball_dir = view.ball_dir * BALL_DIR_SCALE
+        ball_dir = np.clip(view.ball_dir * BALL_DIR_SCALE, -BALL_DIR_CLIP, BALL_DIR_CLIP)
         owner_one_hot = np.zeros(3)
         owner_one_hot[{OWNER_NONE: 0, OWNER_OWN: 1, OWNER_OPP: 2}[view.owner]] = 1.0
         ball_shared = np.concatenate([
-            view.ball * np.array([1.0, 1.0 / 0.42, 1.0 / 3.0]), ball_dir, [np.sqrt((ball_dir ** 2).sum())],
+            view.ball * np.array([1.0, 1.0 / 0.42, 1.0 / 3.0]), ball_dir, [np.sqrt((ball_dir[:2] ** 2).sum())],
             view.ball_rot,
         ])
         ball_rel = (ball2[None, :] - me) * REL_SCALE
@@ -236,6 +239,7 @@ class FeatureEncoder:
         return np.concatenate([
             team(view.own_pos, view.own_dir, view.own_tired, view.own_active, view.own_yellow),
             team(view.opp_pos, view.opp_dir, view.opp_tired, view.opp_active, view.opp_yellow),
-            view.ball * np.array([1.0, 1.0 / 0.42, 1.0 / 3.0]), view.ball_dir * BALL_DIR_SCALE, view.ball_rot,
+            view.ball * np.array([1.0, 1.0 / 0.42, 1.0 / 3.0]),
+            np.clip(view.ball_dir * BALL_DIR_SCALE, -BALL_DIR_CLIP, BALL_DIR_CLIP), view.ball_rot,
             owner_one_hot, self.match_state(view),
         ]).astype(np.float32)
