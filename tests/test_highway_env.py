@@ -256,29 +256,31 @@ def test_forced_lane_change_reward(change_lane):
 
 
 def test_slow_down_moves_speed_and_ttc_terms():
-    horizon = HighwayStyleConfig().ttc_horizon_s
+    config = HighwayStyleConfig()
+    horizon, top = config.ttc_horizon_s, config.rewards.speed
     results = {}
-    for speed_param in (0.0, 1.0):
+    for speed_param, target in ((0.0, 20.0), (1.0, 30.0)):
         env = _make({"speed": speed_param, "ttc": 1.0})
-        # The ego at 30 m/s, 60 m behind a car at 20 m/s in its lane.
+        # The ego at 30 m/s, 60 m behind a car at 20 m/s in its lane: bumper gap 55 m, closing at 10 m/s.
         ego = _scene(env, ego_lane=2, ego_speed=30.0, others=[(2, 60.0, 20.0)])
-        front = env.sim.road.vehicles[1]
-        assert time_to_collision_s(env.sim.road, ego, horizon) == pytest.approx((60.0 - 5.0) / (30.0 - 20.0))
-        assert front is not None
+        assert time_to_collision_s(env.sim.road, ego, horizon) == pytest.approx(5.5)
         speed_terms, ttcs = [], []
+        # SLOWER steps the target speed 30 -> 25, and once there 25 -> 20.
         for action in [SLOWER] + [IDLE] * 25 + [SLOWER] + [IDLE] * 35:
             _, _, terminated, _, info = env.step(action)
             assert not terminated
-            speed_terms.append(info["reward_terms"]["speed"])
+            terms = info["reward_terms"]
+            assert terms["speed"] == pytest.approx(top * max(0.0, 1 - abs(info["speed_mps"] - target) / 10.0))
+            assert terms["ttc"] == pytest.approx(config.rewards.ttc * info["ttc_s"] / horizon)
+            speed_terms.append(terms["speed"])
             ttcs.append(info["ttc_s"])
-            assert info["reward_terms"]["ttc"] == pytest.approx(env.config.rewards.ttc * info["ttc_s"] / horizon)
         assert info["speed_mps"] == pytest.approx(20.0, abs=0.05)
+        # Braking opens the time to collision up to the horizon (the ego no longer closes in).
         assert ttcs[0] < 6.0 and ttcs[-1] == horizon
         results[speed_param] = speed_terms
-    top = HighwayStyleConfig().rewards.speed
-    # Slowing from 30 to 20 m/s: the slow style's speed term rises to its top, the fast style's falls to 0.
-    assert results[0.0][0] < 0.05 * top and results[0.0][-1] == pytest.approx(top, abs=0.01)
-    assert results[1.0][0] > 0.95 * top and results[1.0][-1] == pytest.approx(0.0, abs=0.01)
+    # Slowing from 30 to 20 m/s: the slow style's speed term climbs to its top, the fast style's falls to 0.
+    assert results[0.0][0] < 0.1 * top and results[0.0][-1] == pytest.approx(top, abs=0.01)
+    assert results[1.0][0] > 0.9 * top and results[1.0][-1] == pytest.approx(0.0, abs=0.01)
     assert np.all(np.diff(results[0.0]) >= -1e-12) and np.all(np.diff(results[1.0]) <= 1e-12)
 
 

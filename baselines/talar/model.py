@@ -76,8 +76,8 @@ class HeadsConfig:
 
     hidden: int = 0
     """Width of an optional hidden layer; 0 (the paper's reading) is one FC layer whose outputs are the heads."""
-    dropout: float = 0.1
-    """Dropout on the pooler output and the hidden layer while training."""
+    dropout: float = 0.4
+    """Dropout on the standardised encoder vector (and the hidden layer) while training."""
 
 
 class TalarHeads(nn.Module):

@@ -43,7 +43,7 @@ class TrainConfig:
     """Epochs without a better validation loss before stopping."""
     lr: float = 3e-3
     """Adam learning rate."""
-    weight_decay: float = 1e-3
+    weight_decay: float = 3e-2
     """Adam (L2) weight decay on the heads."""
     batch_size: int = 32
     """Instructions per gradient step."""

@@ -22,7 +22,6 @@ class TeamStats:
     steps: int = 0
     goals_for: int = 0
     goals_against: int = 0
-    result: int = 0
     shots: int = 0
     shots_goal_area: int = 0
     shots_penalty_area: int = 0
@@ -40,8 +39,6 @@ class TeamStats:
         self.steps += 1
         self.goals_for += events.goals_for
         self.goals_against += events.goals_against
-        if events.match_over:
-            self.result = events.result
         if events.shot_zone is not None:
             self.shots += 1
             self.shots_goal_area += events.shot_zone == "goal_area"
@@ -77,10 +74,11 @@ class TeamStats:
 
     def metrics(self) -> dict[str, float]:
         """The in-game metrics of Table 12, plus mean positions."""
+        margin = self.goals_for - self.goals_against  # the result so far; final at the match's end
         return {
-            "win": float(self.result > 0),
-            "draw": float(self.result == 0),
-            "loss": float(self.result < 0),
+            "win": float(margin > 0),
+            "draw": float(margin == 0),
+            "loss": float(margin < 0),
             "score": float(self.goals_for),
             "goals_conceded": float(self.goals_against),
             "shots": float(self.shots),
