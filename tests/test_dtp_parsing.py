@@ -190,3 +190,10 @@ def test_apostrophes_in_prose_do_not_hide_a_table() -> None:
 def test_no_table_raises_a_clear_error(answer: str) -> None:
     with pytest.raises(NoDegreeTableError, match="no degree table"):
         parse_answer(FIVE, answer)
+
+
+def test_flat_json_with_a_reasoning_field() -> None:
+    parsed = parse_answer(HIGHWAY, '{"reasoning": "Hurry, but safely.", "speed": 9, "ttc": 6, "change_lane": 3, '
+                                   '"lane_preference": -1}')
+    assert parsed.degrees == {"speed": 9, "ttc": 6, "change_lane": 3, "lane_preference": -1}
+    assert parsed.warnings == [] and parsed.reasoning == "Hurry, but safely."

@@ -50,7 +50,7 @@ def client(model_folder: Path) -> TransformersClient:
 
 
 def test_loads_and_generates_only_new_text_deterministically(model_folder: Path, client: TransformersClient) -> None:
-    assert client.model == model_folder.name
+    assert client.model == str(model_folder.resolve())
     short = client.chat(MESSAGES, max_tokens=4)
     long = client.chat(MESSAGES, max_tokens=24)
     assert isinstance(long, str) and long

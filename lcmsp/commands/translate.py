@@ -65,11 +65,15 @@ def run(args: argparse.Namespace) -> int:
     from lcmsp.translator import make_translator
 
     spec = get_spec(args.scenario)
+    options = _translator_options(args)
     try:
-        translator = make_translator(args.translator, scenario=args.scenario, **_translator_options(args))
+        translator = make_translator(args.translator, scenario=args.scenario, **options)
     except ModuleNotFoundError as error:
         print(f"lcmsp translate: error: translator {args.translator!r} is not available ({error})", file=sys.stderr)
         return 2
+    except LLMError as error:  # e.g. a model folder that does not load
+        print(f"lcmsp translate: error: {error}", file=sys.stderr)
+        return 1
     try:
         translation = translator.translate(args.scenario, args.instruction)
     except LLMError as error:

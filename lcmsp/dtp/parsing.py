@@ -34,7 +34,8 @@ import re
 from dataclasses import dataclass, field
 from typing import Any, Iterator
 
-from envs.styles import StyleKind, StyleSpec
+from envs.styles import StyleSpec
+from lcmsp.dtp.prompts import style_labels
 from lcmsp.translator import FLOAT_DEGREES, NO_PREFERENCE, degree_keys
 
 
@@ -250,6 +251,7 @@ _PAIR = re.compile(
         (?![\w]|\.\d)""",
     re.X,
 )
+_REASONING_FIELDS = ("reasoning", "reason", "explanation", "thoughts", "analysis")
 _PAIR_GAP_CHARS = 120  # pairs further apart than this, or across a blank line, are separate runs
 _MD_ROW = re.compile(r"^[ \t]*\|(.+)\|[ \t]*$", re.M)
 
@@ -348,9 +350,9 @@ class _AnswerParser:
         """A candidate from a parsed literal, looking one level down for a nested table."""
         reasoning = ""
         if isinstance(value, dict):
-            for name in ("reasoning", "reason", "explanation", "thoughts", "analysis"):
-                if isinstance(value.get(name), str):
-                    reasoning = value[name]
+            texts = {name: value[name] for name in _REASONING_FIELDS if isinstance(value.get(name), str)}
+            reasoning = "\n\n".join(texts.values())
+            value = {key: inner for key, inner in value.items() if key not in texts}
         options = [value]
         if isinstance(value, dict):
             options += [inner for inner in value.values() if isinstance(inner, (dict, list))]
@@ -468,13 +470,9 @@ def parse_answer(spec: StyleSpec, text: str) -> ParsedAnswer:
                 reasoning = (reasoning + "\n\n" + best.reasoning_inside).strip()
             reasoning = re.sub(r"<think>\s*|\s*</think>", "\n", reasoning).strip()
             return ParsedAnswer(best.degrees, reasoning, best.warnings, text[best.start:best.end])
-    labels = ", ".join(f"{label}/{key}" for key, label in list(_style_label_pairs(spec))[:3])
+    labels = ", ".join(f"{label}/{key}" for key, label in list(style_labels(spec).items())[:3])
     raise NoDegreeTableError(
         f"no degree table in the LLM's answer: found no JSON object or 'style: degree' pairs naming a "
         f"{spec.scenario} style (such as {labels}); the answer began {text.strip()[:120]!r}"
     )
 
-
-def _style_label_pairs(spec: StyleSpec) -> Iterator[tuple[str, str]]:
-    for number, key in enumerate(degree_keys(spec), start=1):
-        yield key, f"Style-{number}"

@@ -36,7 +36,9 @@ class TransformersClient:
         except (OSError, ValueError) as error:
             raise LLMError(f"cannot load a causal language model from {path}: {error}") from None
         self._model.eval()
-        self.model = path.name
+        # The model's identity in cache keys: the absolute folder, so two
+        # folders that share a name do not share cached answers.
+        self.model = str(path.resolve())
         self.path = path
         self.device = device
         self.max_new_tokens = max_new_tokens
