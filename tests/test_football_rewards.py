@@ -220,3 +220,36 @@ def test_neutral_style_halves_float_terms_and_silences_directions_and_options():
     assert weights["goal"] == pytest.approx(0.5) and weights["lose_goal"] == pytest.approx(-0.5)
     assert weights["formation"] == 0.0 and weights["spacing"] == 0.0
     assert weights["shot_goal_area"] == 0.0 and weights["move_sprint"] == 0.0
+
+
+SMALL_TRIGGERS = {
+    "area_x_front": StepEvents(mean_x=0.7), "area_x_middle": StepEvents(mean_x=0.0),
+    "area_x_back": StepEvents(mean_x=-0.7), "area_y_left": StepEvents(mean_y=-0.3),
+    "area_y_centre": StepEvents(mean_y=0.0), "area_y_right": StepEvents(mean_y=0.3),
+    "formation_retreat": StepEvents(mean_x=-0.7), "formation_balanced": StepEvents(mean_x=0.0),
+    "formation_press": StepEvents(mean_x=0.7), "hold_ball": StepEvents(holds_ball=True),
+    "pass": StepEvents(pass_completed=True), "shot_goal_area": StepEvents(shot_zone="goal_area"),
+    "shot_penalty_area": StepEvents(shot_zone="penalty_area"), "move_run": StepEvents(carrier_move="run"),
+    "move_dribble": StepEvents(carrier_move="dribble"),
+}
+# For each trigger, an event that must leave the term at zero.
+SMALL_QUIET = {
+    "area_x_front": StepEvents(mean_x=0.0), "area_x_middle": StepEvents(mean_x=0.7),
+    "area_x_back": StepEvents(mean_x=0.0), "area_y_left": StepEvents(mean_y=0.3),
+    "area_y_centre": StepEvents(mean_y=0.3), "area_y_right": StepEvents(mean_y=-0.3),
+    "formation_retreat": StepEvents(mean_x=0.0), "formation_balanced": StepEvents(mean_x=-0.7),
+    "formation_press": StepEvents(mean_x=0.0), "hold_ball": StepEvents(), "pass": StepEvents(),
+    "shot_goal_area": StepEvents(shot_zone="penalty_area"), "shot_penalty_area": StepEvents(shot_zone="outside"),
+    "move_run": StepEvents(carrier_move="dribble"), "move_dribble": StepEvents(carrier_move="run"),
+}
+
+
+@pytest.mark.parametrize("spec,terms", [(GRF_SINGLE_PLAYER, TERMS_SINGLE_PLAYER), (GRF_TWO_PLAYER, TERMS_TWO_PLAYER)],
+                         ids=["single", "two"])
+def test_every_small_scenario_style_term_fires_only_when_switched_on(spec, terms):
+    model = RewardModel(terms, spec)
+    for name in spec.names:
+        scale = terms[model.names.index(name)].scale
+        assert term(model, {name: 1}, SMALL_TRIGGERS[name], name) == pytest.approx(scale), name
+        assert term(model, {name: 0}, SMALL_TRIGGERS[name], name) == 0.0, name
+        assert term(model, {name: 1}, SMALL_QUIET[name], name) == 0.0, name
