@@ -48,7 +48,8 @@ class Translation:
             "instruction": self.instruction,
             "translator": self.translator,
             "degrees": dict(self.degrees),
-            "style": self.style_dict(),
+            # float32 styles printed as float64 carry noise (0.30000001...); 6 decimals give the same float32 back.
+            "style": {name: round(value, 6) for name, value in self.style_dict().items()},
             "reasoning": self.reasoning,
             "warnings": list(self.warnings),
         }

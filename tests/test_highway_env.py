@@ -80,6 +80,19 @@ def test_registered_env_passes_check_env():
     env.close()
 
 
+def test_renders_the_same_frames_as_stock():
+    env = gym.make("lcmsp/HighwayStyle-v0", render_mode="rgb_array")
+    stock = gym.make("highway-v0", config=HighwayStyleConfig().highway_config(), render_mode="rgb_array")
+    for e in (env, stock):
+        e.reset(seed=0)
+        e.step(IDLE)
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    assert np.array_equal(frame, stock.render())
+    env.close()
+    stock.close()
+
+
 def test_paper_setting():
     env = _make()
     sim = env.sim

@@ -5,16 +5,17 @@ A profile of stock ``highway-v0`` at the paper's setting (4 lanes, 50 vehicles,
 :meth:`Road.neighbour_vehicles` (every vehicle scans every vehicle, several times
 a frame), a quarter in the pandas-based Kinematics observation and about 15 % in
 the all-pairs collision checks (see ``docs/highway.md``). This module replaces
-exactly those three searches and nothing else:
+those searches and two lane-geometry helpers, and nothing else:
 
 * :class:`IndexedRoad` answers neighbour queries during the act phase from a
   per-lane sorted index (``bisect`` instead of a scan), and runs the stock
   collision check only on the pairs that a vectorised distance test cannot rule
   out;
-* :class:`StraightRoadNetwork` finds a position's closest lane with plain float
-  arithmetic instead of numpy scalars;
 * :class:`FastKinematicObservation` builds the Kinematics observation with
-  numpy instead of a DataFrame.
+  numpy instead of a DataFrame;
+* :class:`AxisLane` and :class:`StraightRoadNetwork` compute lane coordinates
+  and a position's closest lane with plain float arithmetic instead of numpy
+  scalars (exact on lanes along the x axis).
 
 Vehicle models, their dynamics and the collision geometry stay highway-env's own
 code; the replacements reproduce the stock selection rules, tie-breaking
@@ -67,6 +68,42 @@ def _is_axis_lane(lane: AbstractLane) -> bool:
         and float(lane.direction[0]) == 1.0
         and float(lane.direction[1]) == 0.0
     )
+
+
+class AxisLane(StraightLane):
+    """A straight lane along +x whose lane coordinates are computed without numpy.
+
+    On such a lane the stock ``local_coordinates`` (two numpy dot products with
+    the unit vectors (1, 0) and (0, 1)) reduces exactly to the differences
+    computed here; only the sign of a zero lateral offset can differ, and every
+    user of it (steering, lane tests, distances) is blind to that sign.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        if not _is_axis_lane(self):
+            raise ValueError(f"AxisLane must run along +x, got direction {self.direction.tolist()}")
+        self._start_x, self._start_y = float(self.start[0]), float(self.start[1])
+
+    @classmethod
+    def from_lane(cls, lane: StraightLane) -> AxisLane:
+        """The same lane (geometry, line types, speed limit) as an AxisLane."""
+        return cls(lane.start, lane.end, width=lane.width, line_types=lane.line_types,
+                   forbidden=lane.forbidden, speed_limit=lane.speed_limit, priority=lane.priority)
+
+    def local_coordinates(self, position: np.ndarray) -> tuple[float, float]:
+        return float(position[0]) - self._start_x, float(position[1]) - self._start_y
+
+
+def highway_network(lanes_count: int, speed_limit: float = 30.0) -> StraightRoadNetwork:
+    """highway-v0's road (stock ``straight_road_network``) with its lanes as :class:`AxisLane`."""
+    network = RoadNetwork.straight_road_network(lanes_count, speed_limit=speed_limit)
+    axis_network = StraightRoadNetwork()
+    for _from, to_dict in network.graph.items():
+        for _to, lanes in to_dict.items():
+            for lane in lanes:
+                axis_network.add_lane(_from, _to, AxisLane.from_lane(lane))
+    return axis_network
 
 
 class StraightRoadNetwork(RoadNetwork):
@@ -353,9 +390,8 @@ class AcceleratedHighwayEnv(HighwayEnv):
     """
 
     def _create_road(self) -> None:
-        network = RoadNetwork.straight_road_network(
-            self.config["lanes_count"], speed_limit=30, net=StraightRoadNetwork()
-        )
+        # Stock highway-v0 builds the same road with a 30 m/s speed limit.
+        network = highway_network(self.config["lanes_count"], speed_limit=30)
         self.road = IndexedRoad(
             network,
             np_random=self.np_random,

@@ -251,6 +251,7 @@ _PAIR = re.compile(
         (?![\w]|\.\d)""",
     re.X,
 )
+_WORDS = {"null": None, "None": None, "true": True, "True": True, "false": False, "False": False}
 _REASONING_FIELDS = ("reasoning", "reason", "explanation", "thoughts", "analysis")
 _PAIR_GAP_CHARS = 120  # pairs further apart than this, or across a blank line, are separate runs
 _MD_ROW = re.compile(r"^[ \t]*\|(.+)\|[ \t]*$", re.M)
@@ -416,13 +417,9 @@ class _AnswerParser:
             return
         pairs = []
         for match in run:
-            key = match.group("qkey") or match.group("key")
-            value = match.group("value")
-            try:
-                value = _literal(value) if value[0] in "\"'" or value in ("null", "true", "false") else value
-            except ValueError:
-                pass
-            pairs.append((key, {"True": True, "False": False, "None": None}.get(value, value) if isinstance(value, str) else value))
+            raw = match.group("value")
+            value = _WORDS[raw] if raw in _WORDS else raw[1:-1] if raw[0] in "\"'" else raw
+            pairs.append((match.group("qkey") or match.group("key"), value))
         degrees, warnings = self.reader.read(pairs, loose_keys=True)
         if degrees:
             yield _Candidate(offset + run[0].start(), offset + run[-1].end(), 0, degrees, warnings)

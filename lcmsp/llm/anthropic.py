@@ -8,12 +8,11 @@ and kept in no attribute.
 
 from __future__ import annotations
 
-import os
 from typing import Mapping, Sequence
 
 from lcmsp.llm.base import LLMError
-from lcmsp.llm.retry import RetryPolicy, call_with_retries
-from lcmsp.llm.transport import post_json
+from lcmsp.llm.retry import RetryPolicy
+from lcmsp.llm.transport import HTTPChatClient
 
 ANTHROPIC_BASE_URL = "https://api.anthropic.com"
 ANTHROPIC_KEY_ENV = "ANTHROPIC_API_KEY"
@@ -21,7 +20,7 @@ ANTHROPIC_VERSION = "2023-06-01"
 DEFAULT_MAX_TOKENS = 2048  # the API insists on a limit
 
 
-class AnthropicClient:
+class AnthropicClient(HTTPChatClient):
     """Claude models through the messages API (the :class:`~lcmsp.llm.base.LLMClient` protocol)."""
 
     def __init__(
@@ -31,17 +30,7 @@ class AnthropicClient:
         api_key_env: str = ANTHROPIC_KEY_ENV,
         retry: RetryPolicy = RetryPolicy(),
     ) -> None:
-        if not model:
-            raise ValueError("an Anthropic client needs a model name, e.g. anthropic:claude-sonnet-4-5")
-        if not base_url.startswith(("http://", "https://")):
-            raise ValueError(f"base URL {base_url!r} must start with http:// or https://")
-        self.model = model
-        self.base_url = base_url.rstrip("/")
-        self.api_key_env = api_key_env
-        self.retry = retry
-
-    def __repr__(self) -> str:
-        return f"AnthropicClient(model={self.model!r}, base_url={self.base_url!r}, api_key_env={self.api_key_env!r})"
+        super().__init__(model, base_url, api_key_env, retry)
 
     def chat(
         self,
@@ -51,7 +40,7 @@ class AnthropicClient:
         max_tokens: int | None = None,
     ) -> str:
         """Send ``messages`` and return the model's reply text."""
-        key = os.environ.get(self.api_key_env)
+        key = self._api_key()
         if not key:
             raise LLMError(f"the Anthropic API needs a key: set the environment variable {self.api_key_env}")
         system = "\n\n".join(m["content"] for m in messages if m["role"] == "system")
@@ -66,11 +55,7 @@ class AnthropicClient:
             body["system"] = system
         headers = {"x-api-key": key, "anthropic-version": ANTHROPIC_VERSION}
         url = f"{self.base_url}/v1/messages"
-        payload = call_with_retries(
-            lambda: post_json(url, body, headers, timeout_s=self.retry.timeout_s, secrets=(key,), key_env=self.api_key_env),
-            self.retry,
-            what=f"Anthropic message with {self.model}",
-        )
+        payload = self._post(url, body, headers, key, f"Anthropic message with {self.model}")
         blocks = payload.get("content") if isinstance(payload, dict) else None
         if not isinstance(blocks, list):
             raise LLMError(f"{url} answered without a content list; is it the Anthropic messages API?")

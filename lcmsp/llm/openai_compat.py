@@ -12,18 +12,17 @@ servers need no key: without one, no ``Authorization`` header is sent.
 
 from __future__ import annotations
 
-import os
 from typing import Mapping, Sequence
 
 from lcmsp.llm.base import LLMError
-from lcmsp.llm.retry import RetryPolicy, call_with_retries
-from lcmsp.llm.transport import post_json
+from lcmsp.llm.retry import RetryPolicy
+from lcmsp.llm.transport import HTTPChatClient
 
 OPENAI_BASE_URL = "https://api.openai.com/v1"
 OPENAI_KEY_ENV = "OPENAI_API_KEY"
 
 
-class OpenAICompatClient:
+class OpenAICompatClient(HTTPChatClient):
     """Chat completions over HTTP (the :class:`~lcmsp.llm.base.LLMClient` protocol)."""
 
     def __init__(
@@ -34,18 +33,8 @@ class OpenAICompatClient:
         retry: RetryPolicy = RetryPolicy(),
         require_key: bool = False,
     ) -> None:
-        if not model:
-            raise ValueError("an OpenAI-compatible client needs a model name, e.g. openai:gpt-4o")
-        if not base_url.startswith(("http://", "https://")):
-            raise ValueError(f"base URL {base_url!r} must start with http:// or https://")
-        self.model = model
-        self.base_url = base_url.rstrip("/")
-        self.api_key_env = api_key_env
-        self.retry = retry
+        super().__init__(model, base_url, api_key_env, retry)
         self.require_key = require_key
-
-    def __repr__(self) -> str:
-        return f"OpenAICompatClient(model={self.model!r}, base_url={self.base_url!r}, api_key_env={self.api_key_env!r})"
 
     def chat(
         self,
@@ -55,7 +44,7 @@ class OpenAICompatClient:
         max_tokens: int | None = None,
     ) -> str:
         """Send ``messages`` and return the model's reply text."""
-        key = os.environ.get(self.api_key_env) if self.api_key_env else None
+        key = self._api_key()
         if self.require_key and not key:
             raise LLMError(f"{self.base_url} needs an API key: set the environment variable {self.api_key_env}")
         headers = {"Authorization": f"Bearer {key}"} if key else {}
@@ -63,11 +52,7 @@ class OpenAICompatClient:
         if max_tokens is not None:
             body["max_tokens"] = max_tokens
         url = f"{self.base_url}/chat/completions"
-        payload = call_with_retries(
-            lambda: post_json(url, body, headers, timeout_s=self.retry.timeout_s, secrets=(key,), key_env=self.api_key_env),
-            self.retry,
-            what=f"chat completion with {self.model} at {self.base_url}",
-        )
+        payload = self._post(url, body, headers, key, f"chat completion with {self.model} at {self.base_url}")
         return _reply_text(payload, url)
 
 

@@ -1,4 +1,4 @@
-"""POST a JSON body to an LLM server with the standard library, keeping secrets out of errors.
+"""HTTP for the LLM clients: POST JSON with the standard library, keeping secrets out of errors.
 
 Both HTTP clients (OpenAI-compatible and Anthropic) send their requests
 through :func:`post_json`. Header values are never logged, and any secret the
@@ -11,13 +11,14 @@ from __future__ import annotations
 import http.client
 import json
 import logging
+import os
 import socket
 import urllib.error
 import urllib.request
 from typing import Iterable, Mapping
 
 from lcmsp.llm.base import LLMError
-from lcmsp.llm.retry import TransientLLMError
+from lcmsp.llm.retry import RetryPolicy, TransientLLMError, call_with_retries
 
 _log = logging.getLogger(__name__)
 
@@ -114,3 +115,31 @@ def _hint_for(status: int, key_env: str | None) -> str:
     if status == 404:
         return " (check the base URL, which usually ends in /v1, and the model name)"
     return ""
+
+
+class HTTPChatClient:
+    """What the HTTP clients share: endpoint checks, a key-free ``repr``, and POST with retries."""
+
+    def __init__(self, model: str, base_url: str, api_key_env: str | None, retry: RetryPolicy) -> None:
+        if not model:
+            raise ValueError(f"{type(self).__name__} needs a model name (the part after KIND: in --llm)")
+        if not base_url.startswith(("http://", "https://")):
+            raise ValueError(f"base URL {base_url!r} must start with http:// or https://")
+        self.model = model
+        self.base_url = base_url.rstrip("/")
+        self.api_key_env = api_key_env
+        self.retry = retry
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(model={self.model!r}, base_url={self.base_url!r}, api_key_env={self.api_key_env!r})"
+
+    def _api_key(self) -> str | None:
+        """The key, read now from the environment and never stored."""
+        return os.environ.get(self.api_key_env) if self.api_key_env else None
+
+    def _post(self, url: str, body: Mapping, headers: Mapping[str, str], key: str | None, what: str) -> dict:
+        return call_with_retries(
+            lambda: post_json(url, body, headers, timeout_s=self.retry.timeout_s, secrets=(key,), key_env=self.api_key_env),
+            self.retry,
+            what=what,
+        )
