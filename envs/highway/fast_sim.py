@@ -36,6 +36,7 @@ from typing import Any, Sequence
 import numpy as np
 
 try:
+    import pandas as pd
     from highway_env import utils
     from highway_env.envs.common.observation import KinematicObservation
     from highway_env.envs.highway_env import HighwayEnv
@@ -157,7 +158,7 @@ class StraightRoadNetwork(RoadNetwork):
 
 
 class NeighbourIndex:
-    """Where every road object sits on every lane, frozen at construction.
+    """Where every road object sits on every lane of an x-aligned road, frozen at construction.
 
     Positions do not change while vehicles decide their actions, so one numpy
     pass over all objects per act phase replaces the per-query scans of
@@ -248,6 +249,7 @@ class IndexedRoad(Road):
             self._index = None
 
     def neighbour_vehicles(self, vehicle: RoadObject, lane_index: LaneIndex = None) -> tuple[Any, Any]:
+        """The stock (front, rear) neighbours; from the index inside :meth:`act`, by the stock scan elsewhere."""
         if self._index is None or self.neighbour_vehicles_connected_lanes:
             return super().neighbour_vehicles(vehicle, lane_index)
         lane_index = lane_index or vehicle.lane_index
@@ -349,13 +351,9 @@ class FastKinematicObservation(KinematicObservation):
 
     def _normalize(self, obs: np.ndarray) -> np.ndarray:
         if not self.features_range:
-            lanes = len(self.env.road.network.all_side_lanes(self.observer_vehicle.lane_index))
-            self.features_range = {
-                "x": [-5.0 * Vehicle.MAX_SPEED, 5.0 * Vehicle.MAX_SPEED],
-                "y": [-AbstractLane.DEFAULT_WIDTH * lanes, AbstractLane.DEFAULT_WIDTH * lanes],
-                "vx": [-2 * Vehicle.MAX_SPEED, 2 * Vehicle.MAX_SPEED],
-                "vy": [-2 * Vehicle.MAX_SPEED, 2 * Vehicle.MAX_SPEED],
-            }
+            # The stock code fills in its default ranges on first use; let it,
+            # on an empty frame, so that the ranges stay highway-env's.
+            super().normalize_obs(pd.DataFrame(columns=self.features, dtype=np.float64))
         for feature, (low, high) in self.features_range.items():
             if feature in self.features:
                 column = self.features.index(feature)
@@ -384,8 +382,9 @@ def _raw_features(vehicle: Vehicle) -> dict[str, float]:
 class AcceleratedHighwayEnv(HighwayEnv):
     """Stock ``highway-v0`` (same configuration keys, rewards, termination) on the accelerated parts.
 
-    The road is an :class:`IndexedRoad` over a :class:`StraightRoadNetwork` and a
-    ``"Kinematics"`` observation is served by :class:`FastKinematicObservation`;
+    The road is an :class:`IndexedRoad` over a :class:`StraightRoadNetwork` of
+    :class:`AxisLane` lanes, and a ``"Kinematics"`` observation is served by
+    :class:`FastKinematicObservation`;
     everything else is the stock :class:`HighwayEnv`.
     """
 

@@ -187,6 +187,7 @@ class HighwayStyleEnv(gym.Env):
         return self._observation(kinematics), info
 
     def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict]:
+        """One decision (0.1 s): terminated on a collision, truncated at the episode's duration."""
         if not self.action_space.contains(action):
             raise ValueError(f"action {action!r} is not in {self.action_space}")
         target_lane_before = self._target_lane()
