@@ -151,6 +151,10 @@ class Engine:
                 forced[index] = _LEFT if (stalled < STALL_STEPS + 10) == left else _RIGHT
         return forced
 
+    @property
+    def last_observation(self) -> RawObservation:
+        return self._core._observation
+
     def close(self) -> None:
         if self._core is not None:
             self._core.close()

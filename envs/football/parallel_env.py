@@ -279,6 +279,16 @@ class FootballStyleEnv(ParallelEnv):
             raise ValueError(f"unknown team {team!r}; give team_0 or team_1")
         return self._encoder.state(self._views[self._team_side[int(team[-1])]])
 
+    def raw_observation(self) -> dict:
+        """The engine's latest raw observation (left team's frame), e.g. for replays; do not modify it."""
+        return self._engine.last_observation
+
+    def team_side(self, team: str) -> str:
+        """``"left"`` or ``"right"``: where ``team`` plays this episode."""
+        if team not in ("team_0", "team_1"):
+            raise ValueError(f"unknown team {team!r}; give team_0 or team_1")
+        return ("left", "right")[self._team_side[int(team[-1])]]
+
     def team_stats(self, team: str) -> TeamStats:
         """The running episode record of a team (what the success criteria judge)."""
         if team not in ("team_0", "team_1"):
