@@ -2,8 +2,14 @@
 
 from __future__ import annotations
 
+_FOOTBALL_TEAM_ENV = "envs.football.single_agent:FootballTeamEnv"
+
 _GYMNASIUM_IDS: dict[str, dict] = {
     "lcmsp/HighwayStyle-v0": {"entry_point": "envs.highway.style_env:HighwayStyleEnv"},
+    # Single-agent views of the football scenarios: one agent controls team_0 (envs/football/single_agent.py).
+    "lcmsp/GRFSinglePlayer-v0": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_single_player_v0"}},
+    "lcmsp/GRFTwoPlayer-v0": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_two_player_v0"}},
+    "lcmsp/GRF5v5-v0": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_5v5_v0"}},
 }
 
 

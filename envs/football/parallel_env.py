@@ -10,6 +10,10 @@ Each agent's observation is a dict: ``observation`` (the Table 4 features),
 agent's style vector). ``state()`` is the global state from ``team_0``'s side;
 ``team_state(team)`` gives it from any team's side.
 
+The built-in AI (goalkeepers, and ``team_1`` with ``opponent="builtin_ai"``)
+plays at ``opponent_difficulty``; ``reset(options={"opponent_difficulty": d})``
+changes it from that episode on.
+
 Styles: ``reset(options={"style": S})`` gives every team style ``S``;
 ``options={"styles": {"team_1": S1, "team_0_player_2": S2}}`` sets teams or
 single agents. ``S`` is a vector or a dict of named parameters (missing
@@ -38,7 +42,7 @@ from envs.styles import StyleGenerator, get_spec
 
 OPPONENTS = ("agents", "builtin_ai")
 INVALID_ACTIONS = ("raise", "idle")
-_KNOWN_OPTIONS = {"style", "styles"}
+_KNOWN_OPTIONS = {"style", "styles", "opponent_difficulty"}
 
 
 class FootballStyleEnv(ParallelEnv):
@@ -69,8 +73,6 @@ class FootballStyleEnv(ParallelEnv):
             raise ValueError(f"opponent must be one of {OPPONENTS}, got {opponent!r}")
         if opponent == "agents" and not scenario.both_teams_can_be_agents:
             raise ValueError(f"{scenario.name}: the opposing team is always the built-in AI; use opponent='builtin_ai'")
-        if not 0.0 <= float(opponent_difficulty) <= 1.0:
-            raise ValueError(f"opponent_difficulty must be in [0, 1], got {opponent_difficulty}")
         if invalid_action not in INVALID_ACTIONS:
             raise ValueError(f"invalid_action must be one of {INVALID_ACTIONS}, got {invalid_action!r}")
         if render_mode is not None:
@@ -80,7 +82,7 @@ class FootballStyleEnv(ParallelEnv):
         self.render_mode = None
         self._invalid_action = invalid_action
         self._plan = episode_plan(scenario)
-        self._difficulty = float(opponent_difficulty)
+        self._difficulty = self._check_difficulty(opponent_difficulty)
 
         n = scenario.outfield_per_team
         self.teams = ("team_0", "team_1") if opponent == "agents" else ("team_0",)
@@ -103,6 +105,12 @@ class FootballStyleEnv(ParallelEnv):
         self._stats: list[TeamStats] = [TeamStats(), TeamStats()]
         self._idle_actions = np.zeros(n, dtype=np.int64)
         self._ai_actions = np.full(n, BUILTIN_AI_ACTION, dtype=np.int64)
+
+    @staticmethod
+    def _check_difficulty(difficulty: float) -> float:
+        if not 0.0 <= float(difficulty) <= 1.0:
+            raise ValueError(f"opponent_difficulty must be in [0, 1], got {difficulty}")
+        return float(difficulty)
 
     # ------------------------------------------------------------- spaces
     @functools.lru_cache(maxsize=None)
@@ -166,6 +174,8 @@ class FootballStyleEnv(ParallelEnv):
             self._team_side = [1, 0]
         if self.scenario.random_layout:
             self._plan.layout = random_layout(self.scenario, self._rng)
+        if options and "opponent_difficulty" in options:
+            self._difficulty = self._check_difficulty(options["opponent_difficulty"])
         self._plan.difficulty = self._difficulty
         self._apply_style_options(options)
 

@@ -1,0 +1,203 @@
+"""Running one evaluation episode: a policy under a fixed style, recorded as plain JSON.
+
+An :class:`EpisodeJob` says what to run (scenario, style, seed, the target it
+will be judged against, and tags naming the study and instruction it belongs
+to); :class:`EpisodeRunner` runs it and returns an :class:`EpisodeRecord`
+holding the environment's own episode stats (:mod:`lcmsp.evaluation.metrics`).
+Nothing is judged here, so a report can judge saved records again.
+"""
+
+from __future__ import annotations
+
+import zlib
+from dataclasses import asdict, dataclass, field
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from envs.styles import get_spec
+
+OPPONENTS = ("builtin_ai", "policy")
+SCENARIOS = ("highway", "grf-single-player", "grf-two-player", "grf-5v5")
+_FOOTBALL_MODULES = {
+    "grf-single-player": "envs.football.grf_single_player_v0",
+    "grf-two-player": "envs.football.grf_two_player_v0",
+    "grf-5v5": "envs.football.grf_5v5_v0",
+}
+OUR_TEAM = "team_0"
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """How every episode of a study is played."""
+
+    policy: str = "random"
+    """``random`` or a checkpoint path, loaded with :func:`marl.policy.load_policy`."""
+    max_steps: int | None = None
+    """Cut each episode after this many steps (None: play it to its end); stats cover the steps played."""
+    deterministic: bool = False
+    """Ask the policy for its most likely action."""
+    opponent: str = "builtin_ai"
+    """5v5 only: ``builtin_ai`` (gfootball's AI) or ``policy`` (the same policy under a random style, D.4.3)."""
+    opponent_difficulty: float = 0.05
+    """Difficulty of the built-in AI, in [0, 1]."""
+
+    def __post_init__(self) -> None:
+        if self.max_steps is not None and self.max_steps < 1:
+            raise ValueError(f"max_steps must be at least 1, got {self.max_steps}")
+        if self.opponent not in OPPONENTS:
+            raise ValueError(f"opponent must be one of {', '.join(OPPONENTS)}, got {self.opponent!r}")
+        if not 0.0 <= self.opponent_difficulty <= 1.0:
+            raise ValueError(f"opponent_difficulty must be in [0, 1], got {self.opponent_difficulty}")
+
+
+@dataclass(frozen=True)
+class EpisodeJob:
+    """One episode to play."""
+
+    index: int
+    scenario: str
+    study: str
+    """Which evaluation it serves: execution, indicators, combinations, extremes, sweep, tactics."""
+    style: tuple[float, ...]
+    seed: int
+    """The study seed (mean and std are taken over these)."""
+    episode: int
+    """Episode number within its seed and key."""
+    env_seed: int
+    target: Mapping[str, float] | None = None
+    """What it is judged against (an instruction's label), or None when only measured."""
+    tags: Mapping[str, Any] = field(default_factory=dict)
+    """Grouping keys: translator, instruction_id, type, set, tactic, param, value, label."""
+
+    def __post_init__(self) -> None:
+        if self.scenario not in SCENARIOS:
+            raise ValueError(f"unknown scenario {self.scenario!r}; choose one of {', '.join(SCENARIOS)}")
+        get_spec(self.scenario).validate(self.style)
+
+
+@dataclass
+class EpisodeRecord:
+    """A played episode: its job, how long it ran and the environment's stats."""
+
+    job: EpisodeJob
+    steps: int
+    cut_short: bool
+    """Stopped by ``max_steps`` before the episode ended."""
+    stats: dict[str, Any]
+    side: str | None = None
+    """Football: where our team played (``left``/``right``)."""
+
+    def to_json(self) -> dict:
+        job = asdict(self.job)
+        job["style"] = [round(float(v), 6) for v in self.job.style]
+        job["target"] = dict(self.job.target) if self.job.target is not None else None
+        job["tags"] = dict(self.job.tags)
+        return {"job": job, "steps": self.steps, "cut_short": self.cut_short, "stats": self.stats, "side": self.side}
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> "EpisodeRecord":
+        try:
+            job = dict(data["job"])
+            job["style"] = tuple(float(v) for v in job["style"])
+            return cls(EpisodeJob(**job), int(data["steps"]), bool(data["cut_short"]), dict(data["stats"]), data.get("side"))
+        except (KeyError, TypeError) as error:
+            raise ValueError(f"not an episode record ({error})") from None
+
+
+def episode_seed(seed: int, key: str, episode: int) -> int:
+    """The environment seed of one episode: the same for every translator, so they meet the same starts."""
+    return int(np.random.SeedSequence([int(seed), zlib.crc32(key.encode()), int(episode)]).generate_state(1)[0] >> 1)
+
+
+StepHook = Callable[[Any, int], None]
+"""Called with (env, step) after reset (step 0) and after every step, e.g. to record a replay."""
+
+
+class EpisodeRunner:
+    """Plays jobs, keeping one environment and policy per scenario alive between episodes."""
+
+    def __init__(self, config: RunConfig, render: bool = False) -> None:
+        self.config = config
+        self._render = render
+        self._envs: dict[str, Any] = {}
+        self._policies: dict[str, Any] = {}
+
+    def run(self, job: EpisodeJob, hook: StepHook | None = None) -> EpisodeRecord:
+        policy = self._policy(job)
+        if job.scenario == "highway":
+            return self._run_highway(job, policy, hook)
+        return self._run_football(job, policy, hook)
+
+    def close(self) -> None:
+        for env in self._envs.values():
+            env.close()
+        self._envs.clear()
+
+    # ---------------------------------------------------------------- private
+    def _policy(self, job: EpisodeJob):
+        from marl.policy import load_policy
+
+        if self.config.policy == "random":
+            # Seeded per episode, so results do not depend on how jobs are spread over workers.
+            return load_policy("random", job.scenario, seed=job.env_seed)
+        if job.scenario not in self._policies:
+            self._policies[job.scenario] = load_policy(self.config.policy, job.scenario)
+        return self._policies[job.scenario]
+
+    def _env(self, scenario: str):
+        env = self._envs.get(scenario)
+        if env is not None:
+            return env
+        if scenario == "highway":
+            import gymnasium as gym
+
+            import envs  # noqa: F401  (registers lcmsp/HighwayStyle-v0)
+
+            env = gym.make("lcmsp/HighwayStyle-v0", render_mode="rgb_array" if self._render else None)
+        else:
+            import importlib
+
+            module = importlib.import_module(_FOOTBALL_MODULES[scenario])
+            kwargs: dict[str, Any] = {"opponent_difficulty": self.config.opponent_difficulty}
+            if scenario == "grf-5v5":
+                kwargs["opponent"] = "agents" if self.config.opponent == "policy" else "builtin_ai"
+            env = module.parallel_env(**kwargs)
+        self._envs[scenario] = env
+        return env
+
+    def _run_highway(self, job: EpisodeJob, policy, hook: StepHook | None) -> EpisodeRecord:
+        env = self._env("highway")
+        observation, _ = env.reset(seed=job.env_seed, options={"style": np.asarray(job.style, dtype=np.float32)})
+        if hook:
+            hook(env, 0)
+        steps, done = 0, False
+        while not done and not self._limit_reached(steps):
+            action = policy.act({"ego": observation}, deterministic=self.config.deterministic)["ego"]
+            observation, _, terminated, truncated, _ = env.step(int(action))
+            steps += 1
+            done = terminated or truncated
+            if hook:
+                hook(env, steps)
+        stats = env.unwrapped.episode_metrics().as_dict()
+        return EpisodeRecord(job, steps, not done, stats)
+
+    def _run_football(self, job: EpisodeJob, policy, hook: StepHook | None) -> EpisodeRecord:
+        env = self._env(job.scenario)
+        style = np.asarray(job.style, dtype=np.float32)
+        # 5v5 against the policy: team_1's style is drawn by the env from the reset seed.
+        observations, _ = env.reset(seed=job.env_seed, options={"styles": {OUR_TEAM: style}})
+        if hook:
+            hook(env, 0)
+        steps = 0
+        while env.agents and not self._limit_reached(steps):
+            actions = policy.act(observations, deterministic=self.config.deterministic)
+            observations, *_ = env.step(actions)
+            steps += 1
+            if hook:
+                hook(env, steps)
+        stats = env.team_stats(OUR_TEAM).to_json()
+        return EpisodeRecord(job, steps, bool(env.agents), stats, env.team_side(OUR_TEAM))
+
+    def _limit_reached(self, steps: int) -> bool:
+        return self.config.max_steps is not None and steps >= self.config.max_steps

@@ -1,0 +1,116 @@
+"""Checkpoints, written atomically, and the small inference policy loaded from them.
+
+A training checkpoint (``checkpoint.pt``) holds everything a resumed run
+needs: the config, network and optimizer states, the RNG states, the opponent
+pool and the counters. ``policy.pt`` holds only what acting needs (network
+weights and dimensions, scenario, style-spec version): it is the file to ship.
+Both are written to a temporary file in the same folder and renamed over the
+old one, so a crash mid-write leaves the previous file intact.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import torch
+
+from envs.styles import get_spec
+from marl.config import NetworkConfig
+from marl.networks import StyleActorCritic
+
+CHECKPOINT = "checkpoint.pt"
+POLICY = "policy.pt"
+FORMAT_VERSION = 1
+
+
+def atomic_save(obj: Any, path: Path) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(handle, "wb") as file:
+            torch.save(obj, file)
+            file.flush()
+            os.fsync(file.fileno())
+        os.replace(temporary, path)
+    except BaseException:
+        if os.path.exists(temporary):
+            os.unlink(temporary)
+        raise
+
+
+def network_meta(net: StyleActorCritic, scenario: str, network: NetworkConfig, state_dim: int | None) -> dict:
+    return {"obs_dim": net.obs_dim, "style_dim": net.style_dim, "n_actions": net.n_actions, "n_ids": net.n_ids,
+            "state_dim": state_dim, "network": vars(network).copy(), "scenario": scenario,
+            "spec_version": get_spec(scenario).version}
+
+
+def build_network(meta: Mapping[str, Any]) -> StyleActorCritic:
+    return StyleActorCritic(meta["obs_dim"], meta["style_dim"], meta["n_actions"], meta["n_ids"], meta["state_dim"],
+                            NetworkConfig(**meta["network"]))
+
+
+def save_policy(path: Path, net: StyleActorCritic, meta: dict, extra: dict | None = None) -> None:
+    atomic_save({"format": FORMAT_VERSION, "meta": meta, "weights": net.state_dict(), **(extra or {})}, path)
+
+
+def load_file(path: str | Path) -> dict:
+    path = Path(path)
+    if path.is_dir():
+        path = path / POLICY if (path / POLICY).exists() else path / CHECKPOINT
+    if not path.exists():
+        raise ValueError(f"no checkpoint at {path}; give a run folder or a policy.pt / checkpoint.pt file")
+    data = torch.load(path, map_location="cpu", weights_only=False)
+    if not isinstance(data, dict) or data.get("format") != FORMAT_VERSION:
+        raise ValueError(f"{path} is not an lcmsp checkpoint of format {FORMAT_VERSION}")
+    return data
+
+
+class InferencePolicy:
+    """A trained network acting for the agents of one env (see ``marl.policy.Policy``)."""
+
+    def __init__(self, net: StyleActorCritic, scenario: str, seed: int | None = None) -> None:
+        self.net = net.eval()
+        self.scenario = scenario
+        self._style_dim = net.style_dim
+        self._generator = torch.Generator().manual_seed(0 if seed is None else seed)
+
+    def act(self, observations: Mapping[str, Any], *, deterministic: bool = False) -> dict[str, int]:
+        agents = list(observations)
+        if not agents:
+            return {}
+        if self.scenario == "highway":
+            rows = np.stack([np.asarray(observations[a], dtype=np.float32) for a in agents])
+            obs, style = rows[:, :-self._style_dim], rows[:, -self._style_dim:]
+            mask = np.ones((len(agents), self.net.n_actions), dtype=bool)
+            ids = np.zeros(len(agents), dtype=np.int64)
+        else:
+            obs = np.stack([observations[a]["observation"] for a in agents])
+            style = np.stack([observations[a]["style"] for a in agents])
+            mask = np.stack([observations[a]["action_mask"] for a in agents]).astype(bool)
+            ids = np.array([int(a.rsplit("_", 1)[1]) for a in agents], dtype=np.int64)
+        state = None
+        if self.net.centralized:  # acting needs only the actor; the critic's input is left at zero
+            state = torch.zeros((len(agents), self.net.state_encoder[0].in_features - self.net.n_ids))
+        actions, _, _ = self.net.act(torch.as_tensor(obs), torch.as_tensor(style), torch.as_tensor(mask),
+                                     torch.as_tensor(ids), state, generator=self._generator,
+                                     deterministic=deterministic)
+        return dict(zip(agents, actions.tolist()))
+
+
+def load_inference_policy(path: str | Path, scenario: str | None = None) -> InferencePolicy:
+    """Load ``policy.pt`` or ``checkpoint.pt`` (or a run folder) for acting."""
+    data = load_file(path)
+    meta = data["meta"]
+    if scenario is not None and meta["scenario"] != scenario:
+        raise ValueError(f"{path} holds a {meta['scenario']} policy, not {scenario}")
+    if meta["spec_version"] != get_spec(meta["scenario"]).version:
+        raise ValueError(f"{path} was trained on style spec version {meta['spec_version']} of {meta['scenario']}, "
+                         f"but this install has version {get_spec(meta['scenario']).version}; retrain it")
+    net = build_network(meta)
+    net.load_state_dict(data["weights"] if "weights" in data else data["network"])
+    return InferencePolicy(net, meta["scenario"])

@@ -1,0 +1,200 @@
+"""Typed configuration of training, one dataclass per component (paper Table 6 defaults).
+
+``TrainConfig.for_scenario(name)`` fills the defaults of the scenario's family
+(GRF or Highway); the CLI overrides any field as ``--ppo.learning_rate 1e-4``.
+Derived quantities are computed in one place, here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+SCENARIOS = ("highway", "grf-single-player", "grf-two-player", "grf-5v5")
+
+
+@dataclass
+class PPOConfig:
+    """Dual-clip PPO (appendix A.4, Table 6)."""
+
+    learning_rate: float = 5e-5
+    """Adam step size."""
+    adam_beta1: float = 0.99
+    """Adam's first-moment decay (Table 6 uses 0.99)."""
+    adam_beta2: float = 0.999
+    """Adam's second-moment decay."""
+    gamma: float = 0.999
+    """Discount factor."""
+    gae_lambda: float = 0.95
+    """GAE's lambda."""
+    clip: float = 0.2
+    """PPO's ratio clip epsilon."""
+    dual_clip: float = 3.0
+    """Dual-clip bound c: for negative advantages the objective is at least c * A (Ye et al. 2020)."""
+    value_coef: float = 0.5
+    """Weight of the value loss."""
+    entropy_coef: float = 0.02
+    """Weight of the entropy bonus."""
+    max_grad_norm: float = 25.0
+    """Gradient clipping by global norm."""
+    epochs: int = 1
+    """Passes over each batch (Table 6: sample reuse about 1)."""
+    num_minibatches: int = 4
+    """Minibatches per epoch."""
+    normalize_advantages: bool = True
+    """Standardise advantages per minibatch."""
+
+
+@dataclass
+class NetworkConfig:
+    """The style-conditioned actor-critic (Figure 8)."""
+
+    hidden: int = 256
+    """Width of the state-feature encoders and heads."""
+    style_hidden: int = 64
+    """Width of the style encoder."""
+    layers: int = 2
+    """Layers of each encoder."""
+
+
+@dataclass
+class RolloutConfig:
+    """Experience collection."""
+
+    num_workers: int = 2
+    """Worker processes stepping envs (0: step them in the learner process)."""
+    envs_per_worker: int = 1
+    """Envs each worker steps."""
+    trajectory_length: int = 128
+    """Steps per trajectory chunk (GAE runs over a chunk, bootstrapping its end)."""
+    batch_size: int = 60_000
+    """Agent transitions per update; chunks are collected until there are at least this many."""
+    step_timeout_s: float = 60.0
+    """A worker that does not answer a step within this time is restarted."""
+
+
+@dataclass
+class SelfPlayConfig:
+    """Opponents of the 5v5 learner (section 5.3)."""
+
+    latest_prob: float = 0.5
+    """Chance that an episode's opponent is the latest policy itself."""
+    builtin_prob: float = 0.2
+    """Chance that it is the built-in AI (at one of ``builtin_difficulties``)."""
+    builtin_difficulties: tuple[float, ...] = (0.05, 1.0)
+    """Built-in AI difficulties to play against."""
+    snapshot_every: int = 10
+    """Updates between snapshots of the learner added to the pool."""
+    pool_size: int = 10
+    """Past snapshots kept (oldest dropped)."""
+    elo_k: float = 16.0
+    """Elo update step."""
+
+
+@dataclass
+class TrainConfig:
+    """One training run."""
+
+    scenario: str = "grf-single-player"
+    """highway, grf-single-player, grf-two-player or grf-5v5."""
+    seed: int = 0
+    """Seed of everything: networks, sampling, envs, styles."""
+    updates: int = 100
+    """PPO updates to run (a resumed run continues to this total)."""
+    checkpoint_every: int = 10
+    """Updates between checkpoints; envs start fresh episodes at each such boundary, so a run resumed from one repeats exactly."""
+    log_every: int = 1
+    """Updates between TensorBoard writes."""
+    torch_threads: int = 1
+    """Threads of the learner's torch."""
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    network: NetworkConfig = field(default_factory=NetworkConfig)
+    rollout: RolloutConfig = field(default_factory=RolloutConfig)
+    selfplay: SelfPlayConfig = field(default_factory=SelfPlayConfig)
+
+    @classmethod
+    def for_scenario(cls, scenario: str, **overrides: Any) -> "TrainConfig":
+        """Table 6's defaults for the scenario's family, then ``overrides`` (dotted names allowed)."""
+        if scenario not in SCENARIOS:
+            raise ValueError(f"unknown scenario {scenario!r}; choose one of {', '.join(SCENARIOS)}")
+        config = cls(scenario=scenario)
+        if scenario == "highway":
+            config.ppo = PPOConfig(learning_rate=1e-4, gamma=0.995, entropy_coef=0.05, max_grad_norm=30.0)
+            config.rollout = RolloutConfig(trajectory_length=64, batch_size=15_000)
+        for name, value in overrides.items():
+            set_field(config, name, value)
+        config.validate()
+        return config
+
+    def validate(self) -> None:
+        if self.scenario not in SCENARIOS:
+            raise ValueError(f"unknown scenario {self.scenario!r}; choose one of {', '.join(SCENARIOS)}")
+        positive = {"updates": self.updates, "checkpoint_every": self.checkpoint_every,
+                    "rollout.trajectory_length": self.rollout.trajectory_length,
+                    "rollout.batch_size": self.rollout.batch_size, "rollout.envs_per_worker": self.rollout.envs_per_worker,
+                    "ppo.epochs": self.ppo.epochs, "ppo.num_minibatches": self.ppo.num_minibatches}
+        for name, value in positive.items():
+            if value < 1:
+                raise ValueError(f"{name} must be at least 1, got {value}")
+        if self.rollout.num_workers < 0:
+            raise ValueError(f"rollout.num_workers must be 0 or more, got {self.rollout.num_workers}")
+        if not 0.0 <= self.selfplay.latest_prob + self.selfplay.builtin_prob <= 1.0:
+            raise ValueError("selfplay.latest_prob + selfplay.builtin_prob must lie in [0, 1]")
+
+    @property
+    def num_envs(self) -> int:
+        return max(self.rollout.num_workers, 1) * self.rollout.envs_per_worker
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "TrainConfig":
+        data = dict(data)
+        sections = {"ppo": PPOConfig, "network": NetworkConfig, "rollout": RolloutConfig, "selfplay": SelfPlayConfig}
+        for name, section in sections.items():
+            values = dict(data.get(name, {}))
+            if name == "selfplay" and "builtin_difficulties" in values:
+                values["builtin_difficulties"] = tuple(values["builtin_difficulties"])
+            data[name] = section(**values)
+        return cls(**data)
+
+
+def field_types(config: TrainConfig) -> dict[str, type]:
+    """Every overridable field as ``section.name`` (or ``name``) -> its type."""
+    out: dict[str, type] = {}
+    hints = {f.name: f for f in dataclasses.fields(config)}
+    for name, spec in hints.items():
+        value = getattr(config, name)
+        if dataclasses.is_dataclass(value):
+            for sub in dataclasses.fields(value):
+                out[f"{name}.{sub.name}"] = type(getattr(value, sub.name))
+        else:
+            out[name] = type(value)
+    return out
+
+
+def set_field(config: TrainConfig, dotted: str, value: Any) -> None:
+    """Set ``section.name`` from a value or its command-line text, converting to the field's type."""
+    types = field_types(config)
+    if dotted not in types:
+        raise ValueError(f"unknown config field {dotted!r}; known: {', '.join(sorted(types))}")
+    kind = types[dotted]
+    if isinstance(value, str) and kind is not str:
+        try:
+            if kind is bool:
+                if value.lower() not in ("true", "false", "1", "0", "yes", "no"):
+                    raise ValueError
+                value = value.lower() in ("true", "1", "yes")
+            elif kind is tuple:
+                value = tuple(float(v) for v in value.split(",") if v)
+            else:
+                value = kind(value)
+        except ValueError:
+            raise ValueError(f"config field {dotted} takes a {kind.__name__}, got {value!r}") from None
+    target = config
+    parts = dotted.split(".")
+    for part in parts[:-1]:
+        target = getattr(target, part)
+    setattr(target, parts[-1], value)

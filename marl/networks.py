@@ -1,0 +1,76 @@
+"""The style-conditioned actor-critic (paper section 4.2, Figure 8).
+
+State features and style parameters go through separate MLP encoders
+(Leaky-ReLU); their outputs are concatenated and feed a policy head and a
+value head. The style encoder is shared by actor and critic. In multi-agent
+scenarios the actor is shared by all agents and also reads a one-hot agent
+identity; the critic is centralized: it reads the env's global ``state()``
+(from the agent's team's side) with the agent's identity and style. Without a
+centralized critic (highway) the value head reads the actor's concatenation.
+
+Illegal actions get a logit of ``MASKED_LOGIT``, i.e. probability zero.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from marl.config import NetworkConfig
+
+MASKED_LOGIT = -1e9
+
+
+def mlp(sizes: list[int], final_activation: bool = True) -> nn.Sequential:
+    layers: list[nn.Module] = []
+    for i, (a, b) in enumerate(zip(sizes[:-1], sizes[1:])):
+        layers.append(nn.Linear(a, b))
+        if final_activation or i < len(sizes) - 2:
+            layers.append(nn.LeakyReLU())
+    return nn.Sequential(*layers)
+
+
+class StyleActorCritic(nn.Module):
+    """Actor and critic for one scenario; dimensions come from the env adapter."""
+
+    def __init__(self, obs_dim: int, style_dim: int, n_actions: int, n_ids: int, state_dim: int | None,
+                 config: NetworkConfig) -> None:
+        super().__init__()
+        self.obs_dim, self.style_dim, self.n_actions, self.n_ids = obs_dim, style_dim, n_actions, n_ids
+        self.centralized = state_dim is not None
+        h, hs = config.hidden, config.style_hidden
+        self.obs_encoder = mlp([obs_dim + n_ids] + [h] * config.layers)
+        self.style_encoder = mlp([style_dim] + [hs] * config.layers)
+        self.policy_head = mlp([h + hs, h, n_actions], final_activation=False)
+        if self.centralized:
+            self.state_encoder = mlp([state_dim + n_ids] + [h] * config.layers)
+        self.value_head = mlp([h + hs, h, 1], final_activation=False)
+
+    def _ids(self, agent_ids: torch.Tensor) -> torch.Tensor:
+        return nn.functional.one_hot(agent_ids.long(), self.n_ids).float()
+
+    def forward(self, obs: torch.Tensor, style: torch.Tensor, mask: torch.Tensor, agent_ids: torch.Tensor,
+                state: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """Masked logits (B, n_actions) and values (B,)."""
+        ids = self._ids(agent_ids)
+        style_features = self.style_encoder(style)
+        actor_features = torch.cat([self.obs_encoder(torch.cat([obs, ids], -1)), style_features], -1)
+        logits = self.policy_head(actor_features).masked_fill(~mask.bool(), MASKED_LOGIT)
+        if self.centralized:
+            critic_features = torch.cat([self.state_encoder(torch.cat([state, ids], -1)), style_features], -1)
+        else:
+            critic_features = actor_features
+        return logits, self.value_head(critic_features).squeeze(-1)
+
+    @torch.no_grad()
+    def act(self, obs, style, mask, agent_ids, state=None, generator: torch.Generator | None = None,
+            deterministic: bool = False) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Sampled (or greedy) actions, their log-probabilities and the values, for one batch of agents."""
+        logits, values = self.forward(obs, style, mask, agent_ids, state)
+        if deterministic:
+            actions = logits.argmax(-1)
+        else:
+            probs = torch.softmax(logits, -1)
+            actions = torch.multinomial(probs, 1, generator=generator).squeeze(-1)
+        log_probs = torch.log_softmax(logits, -1).gather(-1, actions[:, None]).squeeze(-1)
+        return actions, log_probs, values

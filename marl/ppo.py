@@ -1,0 +1,133 @@
+"""Dual-clip PPO: GAE, the loss of a batch, and one update (paper appendix A.4, Eq. 4-5).
+
+Nothing here touches an environment: a :class:`Batch` of tensors goes in, a
+loss and typed statistics come out.
+
+Policy loss, with ratio ``r = pi / pi_old`` and ``r_c = clip(r, 1 - eps, 1 + eps)``::
+
+    L_clip = min(r A, r_c A)
+    L      = -mean( L_clip                 if A >= 0
+                    max(L_clip, c A)       if A <  0 )     # dual clip, c = 3
+
+Value loss ``mean((V - G)^2)`` with ``G = V_old + A`` (Eq. 5); the total adds
+``value_coef`` times it and subtracts ``entropy_coef`` times the entropy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+import torch
+
+from marl.config import PPOConfig
+from marl.networks import StyleActorCritic
+
+
+def gae(rewards: np.ndarray, values: np.ndarray, dones: np.ndarray, last_values: np.ndarray,
+        gamma: float, lam: float) -> tuple[np.ndarray, np.ndarray]:
+    """Generalised advantage estimation over a chunk of shape (T, N).
+
+    ``dones[t]`` ends the episode after step ``t``: nothing flows back across it.
+    An episode cut by a time limit is not a terminal state; the collector adds
+    ``gamma * V(final observation)`` to its last reward before calling this, so
+    here every done is treated alike. ``last_values`` are the values of the
+    observations that follow the chunk. Returns advantages and returns
+    (advantages + values).
+    """
+    steps = rewards.shape[0]
+    advantages = np.zeros(rewards.shape, dtype=np.float64)
+    running = np.zeros(rewards.shape[1:], dtype=np.float64)
+    next_values = last_values.astype(np.float64)
+    for t in reversed(range(steps)):
+        alive = 1.0 - dones[t].astype(np.float64)
+        delta = rewards[t] + gamma * next_values * alive - values[t]
+        running = delta + gamma * lam * alive * running
+        advantages[t] = running
+        next_values = values[t]
+    return advantages.astype(np.float32), (advantages + values).astype(np.float32)
+
+
+@dataclass
+class Batch:
+    """Flat tensors of agent transitions; ``state`` is None without a centralized critic."""
+
+    obs: torch.Tensor
+    style: torch.Tensor
+    mask: torch.Tensor
+    agent_ids: torch.Tensor
+    actions: torch.Tensor
+    old_log_probs: torch.Tensor
+    old_values: torch.Tensor
+    advantages: torch.Tensor
+    returns: torch.Tensor
+    state: torch.Tensor | None = None
+
+    def __len__(self) -> int:
+        return int(self.actions.shape[0])
+
+    def select(self, index: torch.Tensor) -> "Batch":
+        return Batch(**{f.name: (None if getattr(self, f.name) is None else getattr(self, f.name)[index])
+                        for f in fields(self)})
+
+
+@dataclass
+class LossStats:
+    loss: float
+    policy_loss: float
+    value_loss: float
+    entropy: float
+    approx_kl: float
+    clip_fraction: float
+    dual_clip_fraction: float
+
+
+def ppo_loss(net: StyleActorCritic, batch: Batch, config: PPOConfig) -> tuple[torch.Tensor, LossStats]:
+    """The dual-clip PPO loss of one (mini)batch."""
+    logits, values = net(batch.obs, batch.style, batch.mask, batch.agent_ids, batch.state)
+    log_probs_all = torch.log_softmax(logits, -1)
+    log_probs = log_probs_all.gather(-1, batch.actions.long()[:, None]).squeeze(-1)
+    advantages = batch.advantages
+    if config.normalize_advantages and len(batch) > 1:
+        advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+    ratio = torch.exp(log_probs - batch.old_log_probs)
+    clipped = torch.clamp(ratio, 1.0 - config.clip, 1.0 + config.clip)
+    objective = torch.min(ratio * advantages, clipped * advantages)
+    dual = torch.max(objective, config.dual_clip * advantages)
+    negative = advantages < 0
+    objective = torch.where(negative, dual, objective)
+    policy_loss = -objective.mean()
+    value_loss = ((values - batch.returns) ** 2).mean()
+    probs = torch.softmax(logits, -1)
+    entropy = -(probs * log_probs_all).sum(-1).mean()
+    loss = policy_loss + config.value_coef * value_loss - config.entropy_coef * entropy
+    with torch.no_grad():
+        stats = LossStats(
+            loss=float(loss), policy_loss=float(policy_loss), value_loss=float(value_loss), entropy=float(entropy),
+            approx_kl=float(((ratio - 1) - torch.log(ratio)).mean()),
+            clip_fraction=float(((ratio - 1).abs() > config.clip).float().mean()),
+            dual_clip_fraction=float((negative & (ratio * advantages < config.dual_clip * advantages)).float().mean()),
+        )
+    return loss, stats
+
+
+def ppo_update(net: StyleActorCritic, optimizer: torch.optim.Optimizer, batch: Batch, config: PPOConfig,
+               generator: torch.Generator) -> LossStats:
+    """``epochs`` passes of shuffled minibatches; returns the stats averaged over minibatches."""
+    size = len(batch)
+    minibatch = max(1, size // config.num_minibatches)
+    collected: list[LossStats] = []
+    for _ in range(config.epochs):
+        order = torch.randperm(size, generator=generator)
+        for start in range(0, size - minibatch + 1, minibatch):
+            loss, stats = ppo_loss(net, batch.select(order[start:start + minibatch]), config)
+            optimizer.zero_grad()
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(net.parameters(), config.max_grad_norm)
+            optimizer.step()
+            collected.append(stats)
+    return LossStats(**{f.name: float(np.mean([getattr(s, f.name) for s in collected])) for f in fields(LossStats)})
+
+
+def make_optimizer(net: StyleActorCritic, config: PPOConfig) -> torch.optim.Adam:
+    return torch.optim.Adam(net.parameters(), lr=config.learning_rate, betas=(config.adam_beta1, config.adam_beta2))

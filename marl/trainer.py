@@ -1,0 +1,287 @@
+"""The training loop: collect, update, log, checkpoint, resume.
+
+Each update collects chunks until ``rollout.batch_size`` agent transitions
+are gathered, then runs one dual-clip PPO update. Every
+``checkpoint_every`` updates the envs start fresh episodes (a *boundary*) and
+``checkpoint.pt`` / ``policy.pt`` are written atomically; they are also
+written when the run ends or is interrupted (Ctrl-C). ``resume=True``
+continues from ``checkpoint.pt`` with the same weights, optimizer, RNG
+states, opponent pool and counters; resumed from a boundary checkpoint, the
+run is step for step the one that was never stopped (tested). One resumed
+from an interruption between boundaries starts fresh episodes there.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from marl.checkpoint import CHECKPOINT, POLICY, atomic_save, load_file, network_meta, save_policy
+from marl.config import TrainConfig
+from marl.networks import StyleActorCritic
+from marl.ppo import Batch, LossStats, make_optimizer, ppo_update
+from marl.rollout import SELF, Collector
+from marl.selfplay import OpponentPool
+
+
+@dataclass
+class UpdateLog:
+    """What one update did; the trainer writes it to TensorBoard and keeps it in ``history``."""
+
+    update: int
+    env_steps: int
+    agent_steps: int
+    steps_per_s: float
+    loss: LossStats
+    episodes: int
+    mean_return: float | None
+    term_returns: dict[str, float] = field(default_factory=dict)
+    metrics: dict[str, float] = field(default_factory=dict)
+    style_metrics: dict[str, float] = field(default_factory=dict)
+    opponents: dict[str, dict[str, float]] = field(default_factory=dict)
+
+
+def _concat(batches: list[Batch]) -> Batch:
+    fields = Batch.__dataclass_fields__
+    return Batch(**{name: (None if getattr(batches[0], name) is None else torch.cat([getattr(b, name) for b in batches]))
+                    for name in fields})
+
+
+# The metric each style parameter steers, for style-conditioned logging (low half vs high half of its values).
+STYLE_METRICS = {
+    "highway": {"speed": "average_speed_mps", "ttc": "average_ttc_s", "change_lane": "lane_change_action_ratio",
+                "lane_left": "share_left", "lane_middle": "share_middle", "lane_right": "share_right"},
+    "grf-single-player": {"area_x_front": "mean_x", "area_x_back": "mean_x", "area_y_left": "mean_y",
+                          "area_y_right": "mean_y", "move_dribble": "dribble_ratio", "move_run": "run_ratio"},
+    "grf-two-player": {"hold_ball": "hold_ball", "pass": "passes", "formation_press": "mean_x",
+                       "formation_retreat": "mean_x", "move_dribble": "dribble_ratio"},
+    "grf-5v5": {"goal": "score", "lose_goal": "goals_conceded", "hold_ball": "hold_ball", "pass": "passes",
+                "formation": "formation", "spacing": "spacing", "get_possession": "possession_won"},
+}
+
+
+class Trainer:
+    """One run in ``run_dir``."""
+
+    def __init__(self, config: TrainConfig, run_dir: str | Path, resume: bool = False,
+                 env_kwargs: dict | None = None, tensorboard: bool = True) -> None:
+        self.run_dir = Path(run_dir)
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        saved = None
+        if resume:
+            if not (self.run_dir / CHECKPOINT).exists():
+                raise ValueError(f"--resume: no {CHECKPOINT} in {self.run_dir}; start without --resume")
+            saved = load_file(self.run_dir / CHECKPOINT)
+            stored = TrainConfig.from_dict(saved["config"])
+            stored.updates = config.updates  # the only thing a resume may change: how far to go
+            config = stored
+        config.validate()
+        self.config = config
+        torch.set_num_threads(config.torch_threads)
+        self.env_kwargs = dict(env_kwargs or {})
+        self.collector = Collector(config.scenario, config.rollout.num_workers, config.rollout.envs_per_worker,
+                                   config.seed, self.env_kwargs, config.rollout.step_timeout_s)
+        c = self.collector
+        torch.manual_seed(config.seed)
+        self.net = StyleActorCritic(c.obs_dim, c.style_dim, c.n_actions, c.n_ids, c.state_dim, config.network)
+        self.optimizer = make_optimizer(self.net, config.ppo)
+        self.generator = torch.Generator().manual_seed(config.seed)
+        self.rng = np.random.default_rng(config.seed)
+        self.pool = OpponentPool(config.selfplay, enabled=config.scenario == "grf-5v5")
+        self.update = 0
+        self.env_steps = 0
+        self.history: list[UpdateLog] = []
+        if saved is not None:
+            self._restore(saved)
+        self._writer = None
+        if tensorboard:
+            from torch.utils.tensorboard import SummaryWriter
+
+            self._writer = SummaryWriter(str(self.run_dir / "tensorboard"), purge_step=self.update + 1)
+        (self.run_dir / "config.json").write_text(json.dumps(config.to_dict(), indent=2))
+
+    # ------------------------------------------------------------ state
+    def _state(self) -> dict:
+        return {
+            "format": 1,
+            "config": self.config.to_dict(),
+            "meta": network_meta(self.net, self.config.scenario, self.config.network, self.collector.state_dim),
+            "network": self.net.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "generator": self.generator.get_state(),
+            "torch_rng": torch.get_rng_state(),
+            "numpy_rng": self.rng.bit_generator.state,
+            "pool": self.pool.state_dict(),
+            "update": self.update,
+            "env_steps": self.env_steps,
+        }
+
+    def _restore(self, saved: dict) -> None:
+        self.net.load_state_dict(saved["network"])
+        self.optimizer.load_state_dict(saved["optimizer"])
+        self.generator.set_state(saved["generator"])
+        torch.set_rng_state(saved["torch_rng"])
+        self.rng.bit_generator.state = saved["numpy_rng"]
+        self.pool.load_state_dict(saved["pool"])
+        self.update = int(saved["update"])
+        self.env_steps = int(saved["env_steps"])
+
+    def save(self) -> None:
+        atomic_save(self._state(), self.run_dir / CHECKPOINT)
+        meta = network_meta(self.net, self.config.scenario, self.config.network, self.collector.state_dim)
+        save_policy(self.run_dir / POLICY, self.net, meta, {"update": self.update, "env_steps": self.env_steps,
+                                                            "seed": self.config.seed})
+
+    # ------------------------------------------------------------ loop
+    def _start_boundary(self) -> None:
+        n = self.collector.num_envs
+        opponents = [self.pool.sample(self.rng) for _ in range(n)]
+        pending = [self.pool.sample(self.rng) for _ in range(n)]
+        self.collector.start(self.update, opponents, pending)
+
+    def _opponent_nets(self) -> dict[str, StyleActorCritic]:
+        nets = {}
+        for name in set(self.collector.opponents) | set(self.collector._pending):
+            if name in self.pool.snapshots:
+                c = self.collector
+                net = StyleActorCritic(c.obs_dim, c.style_dim, c.n_actions, c.n_ids, c.state_dim, self.config.network)
+                net.load_state_dict(self.pool.snapshots[name])
+                nets[name] = net.eval()
+        return nets
+
+    def run(self, progress: bool = True) -> list[UpdateLog]:
+        from tqdm import tqdm
+
+        config = self.config
+        bar = tqdm(total=config.updates, initial=self.update, desc=f"train {config.scenario}", unit="update",
+                   disable=not progress)
+        try:
+            started = False
+            while self.update < config.updates:
+                if not started or self.update % config.checkpoint_every == 0:
+                    self._start_boundary()
+                    started = True
+                log = self._one_update()
+                self.history.append(log)
+                self._log(log)
+                bar.update(1)
+                bar.set_postfix(ret=f"{log.mean_return:.3f}" if log.mean_return is not None else "-",
+                                sps=f"{log.steps_per_s:.0f}")
+                if self.pool.enabled and self.update % config.selfplay.snapshot_every == 0:
+                    self.pool.add_snapshot(self.update, self.net)
+                if self.update % config.checkpoint_every == 0:
+                    self.save()
+        except KeyboardInterrupt:
+            self.save()
+            raise
+        finally:
+            bar.close()
+        self.save()
+        return self.history
+
+    def _one_update(self) -> UpdateLog:
+        config = self.config
+        start = time.perf_counter()
+        chunks, transitions, env_steps = [], 0, 0
+        nets = self._opponent_nets()
+        while transitions < config.rollout.batch_size:
+            chunk = self.collector.collect(self.net, config.rollout.trajectory_length, config.ppo.gamma,
+                                           config.ppo.gae_lambda, self.generator, nets,
+                                           lambda: self.pool.sample(self.rng))
+            chunks.append(chunk)
+            transitions += chunk.agent_steps
+            env_steps += config.rollout.trajectory_length * self.collector.num_envs
+            nets.update({k: v for k, v in self._opponent_nets().items() if k not in nets})
+        batch = _concat([c.batch for c in chunks if len(c.batch)])
+        self.net.train()
+        loss = ppo_update(self.net, self.optimizer, batch, config.ppo, self.generator)
+        self.update += 1
+        self.env_steps += env_steps
+        elapsed = time.perf_counter() - start
+        return self._summarise(chunks, loss, transitions, env_steps / elapsed if elapsed else 0.0)
+
+    def _summarise(self, chunks, loss: LossStats, transitions: int, steps_per_s: float) -> UpdateLog:
+        episodes = [(opponent, summary) for chunk in chunks for opponent, summary in chunk.episodes]
+        learner_team = self.collector_team_name()
+        returns, terms, metrics = [], {}, {}
+        style_metrics: dict[str, list[tuple[float, float]]] = {}
+        spec = self.collector_spec()
+        for opponent, summary in episodes:
+            if learner_team not in summary.term_returns:
+                continue
+            team_terms = summary.term_returns[learner_team]
+            returns.append(sum(team_terms.values()))
+            for name, value in team_terms.items():
+                terms.setdefault(name, []).append(value)
+            for name, value in summary.metrics[learner_team].items():
+                if isinstance(value, (int, float, bool)):
+                    metrics.setdefault(name, []).append(float(value))
+            style = summary.style[learner_team]
+            for param, metric in STYLE_METRICS[self.config.scenario].items():
+                value = summary.metrics[learner_team].get(metric)
+                if value is not None:
+                    style_metrics.setdefault(f"{metric}|{param}", []).append((float(style[spec.index(param)]), float(value)))
+            if self.pool.enabled and summary.result:
+                self.pool.record(opponent, summary.result[learner_team])
+            elif self.pool.enabled:
+                self.pool.record(opponent, 0)
+        split = {}
+        for key, pairs in style_metrics.items():
+            low = [m for s, m in pairs if s < 0.5]
+            high = [m for s, m in pairs if s >= 0.5]
+            if low and high:
+                split[f"{key}_high_minus_low"] = float(np.mean(high) - np.mean(low))
+        opponents = {name: {"win_rate": r.win_rate, "rating": r.rating, "games": r.games}
+                     for name, r in self.pool.records.items()}
+        return UpdateLog(
+            update=self.update, env_steps=self.env_steps, agent_steps=transitions, steps_per_s=steps_per_s,
+            loss=loss, episodes=len(returns), mean_return=float(np.mean(returns)) if returns else None,
+            term_returns={k: float(np.mean(v)) for k, v in terms.items()},
+            metrics={k: float(np.mean(v)) for k, v in metrics.items()}, style_metrics=split, opponents=opponents,
+        )
+
+    def collector_team_name(self) -> str:
+        return "ego" if self.config.scenario == "highway" else "team_0"
+
+    def collector_spec(self):
+        from envs.styles import get_spec
+
+        return get_spec(self.config.scenario)
+
+    def _log(self, log: UpdateLog) -> None:
+        with (self.run_dir / "progress.jsonl").open("a") as file:
+            record = {"update": log.update, "env_steps": log.env_steps, "steps_per_s": log.steps_per_s,
+                      "mean_return": log.mean_return, "episodes": log.episodes, "loss": vars(log.loss),
+                      "term_returns": log.term_returns, "metrics": log.metrics, "style_metrics": log.style_metrics,
+                      "opponents": log.opponents}
+            file.write(json.dumps(record) + "\n")
+        if self._writer is None or log.update % self.config.log_every:
+            return
+        w, step = self._writer, log.update
+        for name, value in vars(log.loss).items():
+            w.add_scalar(f"loss/{name}", value, step)
+        w.add_scalar("perf/env_steps_per_s", log.steps_per_s, step)
+        if log.mean_return is not None:
+            w.add_scalar("episode/return", log.mean_return, step)
+        for name, value in log.term_returns.items():
+            w.add_scalar(f"return_terms/{name}", value, step)
+        for name, value in log.metrics.items():
+            w.add_scalar(f"metrics/{name}", value, step)
+        for name, value in log.style_metrics.items():
+            w.add_scalar(f"style/{name}", value, step)
+        for name, values in log.opponents.items():
+            w.add_scalar(f"selfplay/{name}/win_rate", values["win_rate"], step)
+            w.add_scalar(f"selfplay/{name}/rating", values["rating"], step)
+        if self.pool.enabled:
+            w.add_scalar("selfplay/learner_rating", self.pool.learner_rating, step)
+        w.flush()
+
+    def close(self) -> None:
+        self.collector.close()
+        if self._writer is not None:
+            self._writer.close()
