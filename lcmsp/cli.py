@@ -15,6 +15,7 @@ import sys
 _COMMANDS: dict[str, str] = {
     "match": "lcmsp.commands.match",
     "translate": "lcmsp.commands.translate",
+    "train": "lcmsp.commands.train",
 }
 
 

@@ -82,6 +82,13 @@ class LossStats:
     dual_clip_fraction: float
 
 
+def dual_clip_objective(ratio: torch.Tensor, advantages: torch.Tensor, clip: float, dual_clip: float) -> torch.Tensor:
+    """The per-sample objective of Eq. 4 (to be maximised)."""
+    clipped = torch.clamp(ratio, 1.0 - clip, 1.0 + clip)
+    objective = torch.min(ratio * advantages, clipped * advantages)
+    return torch.where(advantages < 0, torch.max(objective, dual_clip * advantages), objective)
+
+
 def ppo_loss(net: StyleActorCritic, batch: Batch, config: PPOConfig) -> tuple[torch.Tensor, LossStats]:
     """The dual-clip PPO loss of one (mini)batch."""
     logits, values = net(batch.obs, batch.style, batch.mask, batch.agent_ids, batch.state)
@@ -91,12 +98,8 @@ def ppo_loss(net: StyleActorCritic, batch: Batch, config: PPOConfig) -> tuple[to
     if config.normalize_advantages and len(batch) > 1:
         advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
     ratio = torch.exp(log_probs - batch.old_log_probs)
-    clipped = torch.clamp(ratio, 1.0 - config.clip, 1.0 + config.clip)
-    objective = torch.min(ratio * advantages, clipped * advantages)
-    dual = torch.max(objective, config.dual_clip * advantages)
     negative = advantages < 0
-    objective = torch.where(negative, dual, objective)
-    policy_loss = -objective.mean()
+    policy_loss = -dual_clip_objective(ratio, advantages, config.clip, config.dual_clip).mean()
     value_loss = ((values - batch.returns) ** 2).mean()
     probs = torch.softmax(logits, -1)
     entropy = -(probs * log_probs_all).sum(-1).mean()

@@ -1,0 +1,124 @@
+"""The trainer and collector on real envs: resume, worker recovery, checkpoints, the CLI."""
+
+from __future__ import annotations
+
+import os
+import signal
+import warnings
+
+import numpy as np
+import pytest
+import torch
+
+from lcmsp.cli import main
+from marl.checkpoint import load_inference_policy
+from marl.config import TrainConfig
+from marl.networks import StyleActorCritic
+from marl.config import NetworkConfig
+from marl.rollout import Collector
+from marl.trainer import Trainer
+
+SMALL = {"rollout.batch_size": 128, "rollout.trajectory_length": 32, "network.hidden": 32, "network.style_hidden": 16}
+
+
+def _train(run_dir, updates, resume=False, workers=0, scenario="grf-single-player"):
+    config = TrainConfig.for_scenario(scenario, **SMALL, **{"updates": updates, "checkpoint_every": 2,
+                                                             "rollout.num_workers": workers})
+    trainer = Trainer(config, run_dir, resume=resume, tensorboard=False)
+    try:
+        history = trainer.run(progress=False)
+    finally:
+        trainer.close()
+    return trainer, history
+
+
+def test_resumed_run_equals_uninterrupted_run(tmp_path):
+    whole, whole_history = _train(tmp_path / "whole", updates=4)
+    _train(tmp_path / "split", updates=2)
+    resumed, resumed_history = _train(tmp_path / "split", updates=4, resume=True)
+    assert resumed.update == whole.update == 4
+    assert resumed.env_steps == whole.env_steps
+    for name, tensor in whole.net.state_dict().items():
+        assert torch.equal(tensor, resumed.net.state_dict()[name]), name
+    assert [vars(h.loss) for h in resumed_history] == [vars(h.loss) for h in whole_history[2:]]
+    # The optimizer's moments came back too: one more identical update from both.
+    assert whole.optimizer.state_dict()["state"][0]["step"] == resumed.optimizer.state_dict()["state"][0]["step"]
+
+
+def test_resume_needs_a_checkpoint(tmp_path):
+    config = TrainConfig.for_scenario("grf-single-player", **SMALL)
+    with pytest.raises(ValueError, match="no checkpoint.pt"):
+        Trainer(config, tmp_path, resume=True, tensorboard=False)
+
+
+def test_worker_processes_give_the_same_experience_as_in_process_envs(tmp_path):
+    local, _ = _train(tmp_path / "local", updates=1, workers=0)
+    # Two workers with one env each are two envs: compare against two in-process envs... of one worker.
+    config = TrainConfig.for_scenario("grf-single-player", **SMALL, **{"updates": 1, "rollout.num_workers": 1})
+    trainer = Trainer(config, tmp_path / "proc", tensorboard=False)
+    try:
+        trainer.run(progress=False)
+    finally:
+        trainer.close()
+    for name, tensor in local.net.state_dict().items():
+        assert torch.equal(tensor, trainer.net.state_dict()[name]), name
+
+
+def _collector(timeout=60.0):
+    return Collector("grf-single-player", num_workers=2, envs_per_worker=1, seed=0, step_timeout_s=timeout)
+
+
+def _net(c):
+    torch.manual_seed(0)
+    return StyleActorCritic(c.obs_dim, c.style_dim, c.n_actions, c.n_ids, c.state_dim,
+                            NetworkConfig(hidden=16, style_hidden=8))
+
+
+@pytest.mark.parametrize("failure", ["killed", "hung"])
+def test_a_failed_worker_is_restarted_and_its_partial_trajectory_dropped(failure):
+    collector = _collector(timeout=3.0)
+    try:
+        net = _net(collector)
+        g = torch.Generator().manual_seed(0)
+        collector.start(0, ["self", "self"], ["self", "self"])
+        healthy = collector.collect(net, 16, 0.99, 0.95, g, {}, lambda: "self")
+        assert healthy.dropped == 0 and healthy.agent_steps == 32
+        victim = collector.workers[1].pid
+        os.kill(victim, signal.SIGKILL if failure == "killed" else signal.SIGSTOP)
+        with pytest.warns(RuntimeWarning, match="restarting"):
+            broken = collector.collect(net, 16, 0.99, 0.95, g, {}, lambda: "self")
+        assert broken.dropped == 1 and broken.agent_steps == 16  # only the healthy env's transitions
+        assert collector.workers[1].pid != victim
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            after = collector.collect(net, 16, 0.99, 0.95, g, {}, lambda: "self")
+        assert after.dropped == 0 and after.agent_steps == 32
+    finally:
+        if failure == "hung":
+            try:
+                os.kill(victim, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        collector.close()
+
+
+def test_cli_trains_writes_a_loadable_policy_and_resumes(tmp_path):
+    run_dir = tmp_path / "run"
+    args = ["train", "--scenario", "grf-two-player", "--run-dir", str(run_dir), "--no-progress", "--updates", "1",
+            "--rollout.num_workers", "0", "--rollout.batch_size", "64", "--rollout.trajectory_length", "16",
+            "--network.hidden", "32"]
+    assert main(args) == 0
+    assert (run_dir / "checkpoint.pt").exists() and (run_dir / "policy.pt").exists()
+    assert main(args[:-8] + ["--updates", "2", "--resume"]) == 0
+    policy = load_inference_policy(run_dir, "grf-two-player")
+    from envs.football import grf_two_player_v0
+
+    env = grf_two_player_v0.parallel_env()
+    obs, _ = env.reset(seed=0)
+    actions = policy.act(obs)
+    assert set(actions) == set(env.agents)
+    assert all(obs[a]["action_mask"][actions[a]] for a in actions)
+    env.close()
+    with pytest.raises(ValueError, match="grf-two-player policy"):
+        load_inference_policy(run_dir, "grf-5v5")
+    assert main(["train", "--scenario", "grf-two-player", "--ppo.gamma", "high"]) == 2
