@@ -13,6 +13,8 @@ import sys
 
 # subcommand -> module
 _COMMANDS: dict[str, str] = {
+    "compare": "lcmsp.commands.compare",
+    "evaluate": "lcmsp.commands.evaluate",
     "match": "lcmsp.commands.match",
     "translate": "lcmsp.commands.translate",
     "train": "lcmsp.commands.train",

@@ -37,6 +37,7 @@ class UpdateLog:
     env_steps: int
     agent_steps: int
     steps_per_s: float
+    seconds: float  # wall time of the update, collection included
     loss: LossStats
     episodes: int
     mean_return: float | None
@@ -203,9 +204,9 @@ class Trainer:
         self.update += 1
         self.env_steps += env_steps
         elapsed = time.perf_counter() - start
-        return self._summarise(chunks, loss, transitions, env_steps / elapsed if elapsed else 0.0)
+        return self._summarise(chunks, loss, transitions, env_steps / elapsed if elapsed else 0.0, elapsed)
 
-    def _summarise(self, chunks, loss: LossStats, transitions: int, steps_per_s: float) -> UpdateLog:
+    def _summarise(self, chunks, loss: LossStats, transitions: int, steps_per_s: float, seconds: float) -> UpdateLog:
         episodes = [(opponent, summary) for chunk in chunks for opponent, summary in chunk.episodes]
         learner_team = self.collector_team_name()
         returns, terms, metrics = [], {}, {}
@@ -240,7 +241,7 @@ class Trainer:
                      for name, r in self.pool.records.items()}
         return UpdateLog(
             update=self.update, env_steps=self.env_steps, agent_steps=transitions, steps_per_s=steps_per_s,
-            loss=loss, episodes=len(returns), mean_return=float(np.mean(returns)) if returns else None,
+            seconds=seconds, loss=loss, episodes=len(returns), mean_return=float(np.mean(returns)) if returns else None,
             term_returns={k: float(np.mean(v)) for k, v in terms.items()},
             metrics={k: float(np.mean(v)) for k, v in metrics.items()}, style_metrics=split, opponents=opponents,
         )

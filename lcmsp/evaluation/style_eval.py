@@ -271,4 +271,5 @@ def sweep_rows(records: Sequence[EpisodeRecord]) -> list[dict[str, Any]]:
         rows.append({"parameter": row["param"], "value": float(row["value"]), "metric": shown.metric,
                      "indicator": shown.label, "episodes": row["episodes"],
                      "mean": row[shown.metric] * shown.scale, "std": row[f"{shown.metric}_std"] * shown.scale})
-    return sorted(rows, key=lambda r: (r["parameter"], r["value"]))
+    order = {name: k for k, name in enumerate(dict.fromkeys(r["parameter"] for r in rows))}
+    return sorted(rows, key=lambda r: (order[r["parameter"]], r["value"]))

@@ -1,0 +1,150 @@
+"""Training throughput against the raw engine's random-action throughput, both with 2 processes.
+
+In one run:
+
+1. *raw engine*: 2 processes, each stepping the stock simulator with random
+   actions (gfootball's ``FootballEnv`` with all 8 players of the 5v5 level
+   controlled; stock ``highway-v0`` at the paper's setting), for ``--seconds``;
+   throughput in agent transitions per second, summed over the processes.
+2. *training*: ``lcmsp train``'s trainer with 2 worker processes (5v5 in
+   self-play), for ``--updates`` updates; agent transitions learned per second
+   of wall time, collection *and* updates included. The peak of the summed
+   resident memory of the learner and its workers is sampled every 0.2 s.
+
+Prints both and ends with ``RESULT train_vs_raw_engine <ratio>`` (5v5) and
+``RESULT train_vs_raw_engine_highway <ratio>``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import threading
+import time
+
+import numpy as np
+import psutil
+
+
+def _raw_football(seconds: float, queue) -> None:
+    from gfootball.env import config as gf_config
+    from gfootball.env import football_env
+
+    from envs.football.scenarios import FIVE_V_FIVE, episode_plan
+
+    episode_plan(FIVE_V_FIVE)
+    env = football_env.FootballEnv(gf_config.Config({
+        "level": FIVE_V_FIVE.level, "action_set": "default", "players": ["agent:left_players=4,right_players=4"],
+        "real_time": False}))
+    env.reset()
+    rng = np.random.default_rng(0)
+    steps, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        _, _, done, _ = env.step(rng.integers(19, size=8).tolist())
+        steps += 1
+        if done:
+            env.reset()
+    queue.put(8 * steps / (time.perf_counter() - start))
+
+
+def _raw_highway(seconds: float, queue) -> None:
+    import gymnasium as gym
+    import highway_env  # noqa: F401  (registers highway-v0)
+
+    from envs.highway import HighwayStyleConfig
+
+    env = gym.make("highway-v0", config=HighwayStyleConfig().highway_config())
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    steps, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        _, _, terminated, truncated, _ = env.step(int(rng.integers(5)))
+        steps += 1
+        if terminated or truncated:
+            env.reset()
+    queue.put(steps / (time.perf_counter() - start))
+
+
+def raw_throughput(target, seconds: float, processes: int = 2) -> float:
+    context = mp.get_context("spawn")
+    queue = context.Queue()
+    workers = [context.Process(target=target, args=(seconds, queue)) for _ in range(processes)]
+    for worker in workers:
+        worker.start()
+    rates = [queue.get() for _ in workers]
+    for worker in workers:
+        worker.join()
+    return float(sum(rates))
+
+
+class PeakMemory:
+    """Samples the summed resident memory of this process and its children."""
+
+    def __init__(self, interval: float = 0.2) -> None:
+        self.peak = 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, args=(interval,), daemon=True)
+
+    def _run(self, interval: float) -> None:
+        me = psutil.Process()
+        while not self._stop.is_set():
+            total = 0
+            for process in [me, *me.children(recursive=True)]:
+                try:
+                    total += process.memory_info().rss
+                except psutil.Error:
+                    pass
+            self.peak = max(self.peak, total)
+            time.sleep(interval)
+
+    def __enter__(self):
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._stop.set()
+        self._thread.join()
+
+
+def train_throughput(scenario: str, updates: int, batch_size: int, run_dir: str) -> tuple[float, int]:
+    from marl.config import TrainConfig
+    from marl.trainer import Trainer
+
+    config = TrainConfig.for_scenario(scenario, **{
+        "updates": updates, "rollout.num_workers": 2, "rollout.batch_size": batch_size,
+        "checkpoint_every": updates,
+    })
+    with PeakMemory() as memory:
+        trainer = Trainer(config, run_dir, tensorboard=False)
+        try:
+            trainer.run(progress=False)  # the first update includes worker start-up: time the rest
+            history = trainer.history
+        finally:
+            trainer.close()
+    timed = history[1:] or history
+    return sum(h.agent_steps for h in timed) / sum(h.seconds for h in timed), memory.peak
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=30.0, help="raw-engine measurement per scenario")
+    parser.add_argument("--updates", type=int, default=4)
+    parser.add_argument("--batch-size", type=int, default=8192, help="agent transitions per update")
+    parser.add_argument("--run-dir", default="/tmp/lcmsp-bench-train")
+    args = parser.parse_args()
+
+    results = {}
+    for scenario, raw_target, name in (("grf-5v5", _raw_football, "train_vs_raw_engine"),
+                                        ("highway", _raw_highway, "train_vs_raw_engine_highway")):
+        raw = raw_throughput(raw_target, args.seconds)
+        trained, peak = train_throughput(scenario, args.updates, args.batch_size, f"{args.run_dir}/{scenario}")
+        print(f"{scenario}: raw engine, 2 processes, random actions: {raw:9.1f} agent transitions/s")
+        print(f"{scenario}: training, 2 workers, updates included:   {trained:9.1f} agent transitions/s")
+        print(f"{scenario}: peak memory of learner + workers: {peak / 2**30:.2f} GiB")
+        results[name] = trained / raw
+    for name, ratio in results.items():
+        print(f"RESULT {name} {ratio:.3f}")
+
+
+if __name__ == "__main__":
+    main()
