@@ -25,6 +25,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+import ray  # noqa: E402
 import torch  # noqa: E402
 from ray.rllib.algorithms import Algorithm  # noqa: E402
 from ray.rllib.algorithms.ppo import PPOConfig  # noqa: E402
@@ -148,12 +149,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--train-batch-size", type=int, default=defaults.train_batch_size)
     parser.add_argument("--minibatch-size", type=int, default=defaults.minibatch_size)
     parser.add_argument("--num-epochs", type=int, default=defaults.num_epochs)
+    parser.add_argument("--lr", type=float, default=defaults.lr)
+    parser.add_argument("--invalid-action", default=defaults.invalid_action, choices=("raise", "idle"))
     parser.add_argument("--num-env-runners", type=int, default=defaults.num_env_runners)
     parser.add_argument("--num-cpus", type=int, default=defaults.num_cpus)
     parser.add_argument("--seed", type=int, default=defaults.seed)
     args = RLlibFootballArgs(**{**asdict(defaults), **vars(parser.parse_args(argv))})
-
-    import ray
 
     ray.init(num_cpus=args.num_cpus, include_dashboard=False)
     try:

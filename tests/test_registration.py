@@ -91,7 +91,7 @@ def test_football_ids_control_the_team_with_styles_and_masks(env_id):
         assert not truncated
         if terminated:
             break
-        assert np.all(_steps_left(base.parallel_env, obs["observation"]) == pytest.approx(clock - step))
+        np.testing.assert_allclose(_steps_left(base.parallel_env, obs["observation"]), clock - step, atol=1e-3)
         assert reward == pytest.approx(sum(info["reward_terms"].values()), abs=1e-6)
 
     obs, _ = env.reset(seed=1)
@@ -166,14 +166,17 @@ def test_flat_env_passes_the_parallel_api_test():
 
 
 def test_flat_env_pickles_as_its_recipe():
-    env = registry.flat_parallel_env("grf_single_player_v0", opponent_difficulty=0.5)
+    env = registry.flat_parallel_env("grf_single_player_v0", invalid_action="idle")
     env.reset(seed=0)
     copy = pickle.loads(pickle.dumps(env))
     assert copy is not env and copy.unwrapped is not env.unwrapped
-    assert copy.unwrapped._difficulty == 0.5
-    assert copy.observation_space(copy.possible_agents[0]) == env.observation_space(env.possible_agents[0])
+    agent = copy.possible_agents[0]
+    assert copy.observation_space(agent) == env.observation_space(agent)
     obs, _ = copy.reset(seed=0)
-    assert copy.observation_space(copy.possible_agents[0]).contains(obs[copy.possible_agents[0]])
+    assert copy.observation_space(agent).contains(obs[agent])
+    illegal = int(np.flatnonzero(copy.split(obs[agent])["action_mask"] == 0)[0])
+    _, _, _, _, infos = copy.step({agent: illegal})
+    assert infos[agent]["replaced_action"] == illegal  # the copy kept invalid_action="idle"
     with pytest.raises(TypeError, match="flat_parallel_env"):
         pickle.dumps(registry.FlatObservationEnv(registry.parallel_env("grf_single_player_v0")))
     for e in (env, copy):

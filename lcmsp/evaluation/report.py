@@ -330,13 +330,14 @@ def _header(results: Results) -> str:
               ("seeds", "seeds"), ("episodes per item", "episodes"), ("instruction types", "types"),
               ("max instructions per type", "max_instructions"), ("translation repeats", "repeats"),
               ("max steps per episode", "max_steps"), ("opponent", "opponent"), ("workers", "workers"),
-              ("started", "started"), ("elapsed (s)", "elapsed_s")]
+              ("replayed", "replay_caption"), ("started", "started"), ("elapsed (s)", "elapsed_s")]
     for label, key in fields:
         if config.get(key) not in (None, "", []):
             value = config[key]
             value = ", ".join(map(str, value)) if isinstance(value, list) else value
             lines.append(f"- {label}: `{value}`")
-    lines.append(f"- raw records: {len(results.translations)} translations, {len(results.episodes)} episodes "
+    failed = sum(r.style is None for r in results.translations)
+    lines.append(f"- raw records: {len(results.translations)} translations ({failed} failed), {len(results.episodes)} episodes "
                  f"({sum(r.cut_short for r in results.episodes)} cut short by max steps)")
     if config.get("policy") == "random":
         lines += ["", "> The policy is uniform random over legal actions: these numbers measure the evaluation "

@@ -219,6 +219,7 @@ def _replay(config: StudyConfig, folder: Path, results: Results) -> list[Path]:
         style = spec.coerce(dict(config.style or {}))
         tags = {}
     caption = caption_text(config.instruction, spec.to_dict(style))
+    results.config["replay_caption"] = caption
     runner = EpisodeRunner(config.run, render=config.scenario == "highway")
     files = []
     try:
