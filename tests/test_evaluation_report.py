@@ -139,3 +139,22 @@ def test_records_do_not_depend_on_the_number_of_workers() -> None:
     one = [r.to_json() for r in run_jobs(jobs, config, workers=1, progress=False)]
     two = [r.to_json() for r in run_jobs(jobs, config, workers=2, progress=False)]
     assert one == two and [r["job"]["index"] for r in one] == [0, 1, 2]
+
+
+def test_a_trained_checkpoint_is_evaluated_and_a_mismatched_one_refused(monkeypatch, tmp_path, capsys) -> None:
+    run_dir = tmp_path / "run"
+    assert cli.main(["train", "--scenario", "grf-single-player", "--run-dir", str(run_dir), "--updates", "1",
+                     "--no-progress", "--rollout.num_workers", "1", "--rollout.envs_per_worker", "1",
+                     "--rollout.trajectory_length", "8", "--rollout.batch_size", "8", "--torch_threads", "1"]) == 0
+    out = tmp_path / "combinations"
+    assert run_cli(monkeypatch, "evaluate", "combinations", "--scenario", "grf-single-player", "--policy",
+                   str(run_dir / "policy.pt"), "--episodes", "1", "--max-steps", "4", "--no-progress",
+                   "--out", str(out)) == 0
+    rows = {r["set"]: r for r in read_csv(out / "tables/combinations.csv")}
+    assert set(rows) == {"navigate", "shot"} and int(rows["navigate"]["targets"]) == 16
+    capsys.readouterr()
+    assert run_cli(monkeypatch, "evaluate", "combinations", "--scenario", "grf-two-player", "--policy",
+                   str(run_dir / "policy.pt"), "--out", str(tmp_path / "other")) == 2
+    assert "not grf-two-player" in capsys.readouterr().err
+    assert not (tmp_path / "other").exists()
+

@@ -11,37 +11,24 @@ regenerates a saved comparison's report.
 from __future__ import annotations
 
 import argparse
-import sys
 
-from lcmsp.commands.evaluate import (
-    _name_list, add_common_arguments, finish, output_folder, regenerate, study_config,
-)
+from lcmsp.commands.evaluate import name_list, add_common_arguments, execute, output_folder, regenerate, study_config
 
 HELP = "compare translators (dtp, talar, several LLMs) on alignment and execution; write a report folder"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--translators", type=_name_list, default=None, metavar="T,T,...",
+    parser.add_argument("--translators", type=name_list, default=None, metavar="T,T,...",
                         help="translators to compare, e.g. dtp,talar (dtp once per --llm when several are given)")
     add_common_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
-    from lcmsp.llm.base import LLMError
-
     if args.from_results:
         return regenerate(args.from_results)
     if not args.translators:
         raise ValueError("--translators is required, e.g. --translators dtp,talar (or give --from-results DIR)")
-    from lcmsp.evaluation.studies import run_study
-
     study = "execution" if args.episodes > 0 else "alignment"
     config = study_config(study, args.translators, args)
     config.check()
-    folder = output_folder(args, "compare")
-    try:
-        files = run_study(config, folder)
-    except LLMError as error:
-        print(f"lcmsp compare: error: {error}", file=sys.stderr)
-        return 1
-    return finish(files, folder)
+    return execute(config, output_folder(args, "compare"), "compare")

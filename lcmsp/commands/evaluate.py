@@ -28,7 +28,7 @@ def _int_list(text: str) -> list[int]:
     return values
 
 
-def _name_list(text: str) -> list[str]:
+def name_list(text: str) -> list[str]:
     values = [item.strip() for item in text.split(",") if item.strip()]
     if not values:
         raise argparse.ArgumentTypeError("give at least one name")
@@ -59,7 +59,7 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
     play.add_argument("--workers", type=int, default=1, metavar="W", help="parallel worker processes (default 1)")
     play.add_argument("--no-progress", action="store_true", help="no progress bars")
     words = parser.add_argument_group("instructions and translators")
-    words.add_argument("--types", type=_name_list, default=None, metavar="T,T,...",
+    words.add_argument("--types", type=name_list, default=None, metavar="T,T,...",
                        help="instruction types: normal, long, short, unseen, inference (default all)")
     words.add_argument("--max-instructions", type=int, default=None, metavar="N",
                        help="at most N instructions per type (per tactic in 5v5), a fixed sample")
@@ -82,11 +82,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="alignment | execution (Table 2, Figures 4, 11; 5v5: Figures 12, 5) | indicators "
                              "(Table 3) | combinations (Table 11) | extremes (Table 12) | sweep (Figure 13) | replay "
                              "(Figure 6)")
-    parser.add_argument("--translator", type=_name_list, default=None, metavar="NAME",
+    parser.add_argument("--translator", type=name_list, default=None, metavar="NAME",
                         help="dtp or talar (alignment, execution, replay of an instruction)")
     add_common_arguments(parser)
     styles = parser.add_argument_group("style studies and replays")
-    styles.add_argument("--params", type=_name_list, default=None, metavar="P,P,...",
+    styles.add_argument("--params", type=name_list, default=None, metavar="P,P,...",
                         help="style parameters for indicators / sweep (default all that apply)")
     styles.add_argument("--step", type=float, default=0.05, help="sweep step (default 0.05: 21 values)")
     styles.add_argument("--instruction", default=None, help="replay: the instruction to translate and play")
@@ -182,9 +182,21 @@ def output_folder(args: argparse.Namespace, study: str) -> Path:
 
 
 def finish(files: list[Path], folder: Path) -> int:
-    summary = folder / "summary.md"
-    print(f"wrote {len(files)} files to {folder}/ (summary: {summary})")
+    print(f"wrote {len(files)} files to {folder}/ (summary: {folder / 'summary.md'})")
     return 0
+
+
+def execute(config, folder: Path, command: str) -> int:
+    """Run a checked study into ``folder``; an LLM failure that stops it is exit status 1."""
+    from lcmsp.evaluation.studies import run_study
+    from lcmsp.llm.base import LLMError
+
+    try:
+        files = run_study(config, folder)
+    except LLMError as error:
+        print(f"lcmsp {command}: error: {error}", file=sys.stderr)
+        return 1
+    return finish(files, folder)
 
 
 def regenerate(folder: str) -> int:
@@ -195,20 +207,10 @@ def regenerate(folder: str) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lcmsp.llm.base import LLMError
-
     if args.from_results:
         return regenerate(args.from_results)
     if not args.study:
         raise ValueError("name a study (alignment, execution, ...) or give --from-results DIR")
-    from lcmsp.evaluation.studies import run_study
-
     config = study_config(args.study, args.translator or [], args)
     config.check()
-    folder = output_folder(args, args.study)
-    try:
-        files = run_study(config, folder)
-    except LLMError as error:
-        print(f"lcmsp evaluate: error: {error}", file=sys.stderr)
-        return 1
-    return finish(files, folder)
+    return execute(config, output_folder(args, args.study), "evaluate")

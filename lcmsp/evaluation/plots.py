@@ -73,15 +73,23 @@ def tactic_style_boxes(values: Mapping[str, Mapping[str, np.ndarray]], names: Se
     return _save(figure, path)
 
 
-def indicator_panels(rows: Sequence[Mapping[str, Any]], path: Path, title: str) -> Path:
-    """Table 3 as bars: one panel per parameter, its indicator at each setting with std over seeds."""
+def _panels(rows: Sequence[Mapping[str, Any]]):
+    """A figure with one panel per parameter (up to 3 a row), and each panel's rows sorted by value."""
     params = list(dict.fromkeys(r["parameter"] for r in rows))
     cols = min(3, len(params))
     nrows = math.ceil(len(params) / cols)
     figure = _figure(3.4 * cols, 2.6 * nrows)
+    panels = []
     for k, name in enumerate(params):
         own = sorted((r for r in rows if r["parameter"] == name), key=lambda r: r["value"])
-        axes = figure.add_subplot(nrows, cols, k + 1)
+        panels.append((figure.add_subplot(nrows, cols, k + 1), name, own))
+    return figure, panels
+
+
+def indicator_panels(rows: Sequence[Mapping[str, Any]], path: Path, title: str) -> Path:
+    """Table 3 as bars: one panel per parameter, its indicator at each setting with std over seeds."""
+    figure, panels = _panels(rows)
+    for axes, name, own in panels:
         axes.bar([f"{r['value']:g}" for r in own], [r["mean"] for r in own], yerr=[r["std"] for r in own], capsize=3)
         unit = f" ({own[0]['unit']})" if own[0]["unit"] else ""
         axes.set_title(name, fontsize=9)
@@ -126,16 +134,11 @@ def normalised_heatmap(
 
 def sweep_lines(rows: Sequence[Mapping[str, Any]], path: Path, title: str) -> Path:
     """Figure 13: each swept parameter's indicator against its value, std over seeds shaded."""
-    params = list(dict.fromkeys(r["parameter"] for r in rows))
-    cols = min(3, len(params))
-    nrows = math.ceil(len(params) / cols)
-    figure = _figure(3.4 * cols, 2.6 * nrows)
-    for k, name in enumerate(params):
-        own = sorted((r for r in rows if r["parameter"] == name), key=lambda r: r["value"])
+    figure, panels = _panels(rows)
+    for axes, name, own in panels:
         x = np.array([r["value"] for r in own])
         mean = np.array([r["mean"] for r in own])
         std = np.array([r["std"] for r in own])
-        axes = figure.add_subplot(nrows, cols, k + 1)
         axes.plot(x, mean, marker="o", markersize=3)
         axes.fill_between(x, mean - std, mean + std, alpha=0.25)
         axes.set_xlabel(f"{name} style parameter", fontsize=8)

@@ -164,6 +164,10 @@ def build_translators(
 def run_study(config: StudyConfig, folder: str | Path) -> list[Path]:
     """Run a study, save its raw results under ``folder`` and write its report; returns the files written."""
     config.check()
+    if config.run.policy != "random" and config.episodes:
+        from marl.policy import load_policy
+
+        load_policy(config.run.policy, config.scenario)  # a wrong path or scenario fails before any translation
     folder = Path(folder)
     started = time.time()
     results = Results(config={**config.to_json(), "started": datetime.now(timezone.utc).isoformat(timespec="seconds")})
