@@ -18,6 +18,7 @@ _COMMANDS: dict[str, str] = {
     "match": "lcmsp.commands.match",
     "translate": "lcmsp.commands.translate",
     "train": "lcmsp.commands.train",
+    "instruct": "lcmsp.commands.instruct",
 }
 
 
