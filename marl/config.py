@@ -72,6 +72,10 @@ class RolloutConfig:
     """Agent transitions per update; chunks are collected until there are at least this many."""
     step_timeout_s: float = 60.0
     """A worker that does not answer a step within this time is restarted."""
+    backend: str = "local"
+    """Where workers run: "local" (processes on this machine) or "ray" (Ray actors)."""
+    ray_address: str = ""
+    """Ray cluster to join with the ray backend ("auto", "ray://head:10001"); empty starts a local Ray."""
 
 
 @dataclass
@@ -137,6 +141,10 @@ class TrainConfig:
         for name, value in positive.items():
             if value < 1:
                 raise ValueError(f"{name} must be at least 1, got {value}")
+        if self.rollout.backend not in ("local", "ray"):
+            raise ValueError(f"rollout.backend must be 'local' or 'ray', got {self.rollout.backend!r}")
+        if self.rollout.backend == "ray" and self.rollout.num_workers < 1:
+            raise ValueError("the ray backend needs rollout.num_workers of at least 1")
         if self.rollout.num_workers < 0:
             raise ValueError(f"rollout.num_workers must be 0 or more, got {self.rollout.num_workers}")
         if not 0.0 <= self.selfplay.latest_prob + self.selfplay.builtin_prob <= 1.0:

@@ -174,13 +174,20 @@ class Collector:
 
     def __init__(self, scenario: str, num_workers: int, envs_per_worker: int, seed: int,
                  env_kwargs: dict | None = None, step_timeout_s: float = 60.0,
-                 worker_factory: Callable | None = None) -> None:
+                 backend: str = "local", ray_address: str = "") -> None:
+        if backend not in ("local", "ray"):
+            raise ValueError(f"rollout backend must be 'local' or 'ray', got {backend!r}")
+        if backend == "ray":
+            from marl.ray_backend import ensure_ray
+
+            ensure_ray(ray_address or None)
+        self.backend = backend
         self.scenario = scenario
         self.seed = seed
         self.env_kwargs = dict(env_kwargs or {})
         self.step_timeout_s = step_timeout_s
         self.envs_per_worker = envs_per_worker
-        self._local = num_workers == 0
+        self._local = num_workers == 0 and backend == "local"
         self._n_workers = max(num_workers, 1)
         self.num_envs = self._n_workers * envs_per_worker
         self.workers = [self._spawn() for _ in range(self._n_workers)]
@@ -200,6 +207,10 @@ class Collector:
     def _spawn(self):
         if self._local:
             return LocalWorker(self.scenario, self.envs_per_worker, self.env_kwargs)
+        if self.backend == "ray":
+            from marl.ray_backend import RayWorker
+
+            return RayWorker(self.scenario, self.envs_per_worker, self.env_kwargs)
         return ProcessWorker(self.scenario, self.envs_per_worker, self.env_kwargs)
 
     def _envs_of(self, worker: int) -> range:
@@ -231,12 +242,15 @@ class Collector:
     def _restart(self, worker: int, error: Exception) -> None:
         warnings.warn(f"rollout worker {worker} failed ({error}); restarting it and dropping its partial trajectories",
                       RuntimeWarning, stacklevel=3)
-        try:
-            self.workers[worker].close()
-        except Exception:  # it is already broken; a new one replaces it
-            pass
         self._restarts += 1
-        self.workers[worker] = self._spawn()
+        if hasattr(self.workers[worker], "restart"):  # Ray restarts its own actors
+            self.workers[worker].restart()
+        else:
+            try:
+                self.workers[worker].close()
+            except Exception:  # it is already broken; a new one replaces it
+                pass
+            self.workers[worker] = self._spawn()
         self._reset_worker(worker)
 
     def collect(self, net: StyleActorCritic, length: int, gamma: float, lam: float, generator: torch.Generator,

@@ -86,7 +86,8 @@ class Trainer:
         torch.set_num_threads(config.torch_threads)
         self.env_kwargs = dict(env_kwargs or {})
         self.collector = Collector(config.scenario, config.rollout.num_workers, config.rollout.envs_per_worker,
-                                   config.seed, self.env_kwargs, config.rollout.step_timeout_s)
+                                   config.seed, self.env_kwargs, config.rollout.step_timeout_s,
+                                   config.rollout.backend, config.rollout.ray_address)
         c = self.collector
         torch.manual_seed(config.seed)
         self.net = StyleActorCritic(c.obs_dim, c.style_dim, c.n_actions, c.n_ids, c.state_dim, config.network)

@@ -19,6 +19,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--run-dir", default=None, help="output folder (default runs/<scenario>-seed<seed>)")
     parser.add_argument("--resume", action="store_true", help="continue the run in --run-dir from its checkpoint")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--backend", dest="cfg:rollout.backend", choices=["local", "ray"], default=None,
+                        help="where rollout workers run (same as --rollout.backend)")
+    parser.add_argument("--address", dest="cfg:rollout.ray_address", default=None,
+                        help="Ray cluster address for --backend ray (same as --rollout.ray_address)")
     defaults = TrainConfig()
     for name, kind in field_types(defaults).items():
         if name == "scenario":
