@@ -36,7 +36,7 @@ from pettingzoo.utils.wrappers import BaseParallelWrapper
 
 FOOTBALL_ENVS: tuple[str, ...] = ("grf_single_player_v0", "grf_two_player_v0", "grf_5v5_v0")
 # The order of the flat observation; the mask comes last so a model can slice it off the end.
-FLAT_KEYS: tuple[str, ...] = ("action_mask", "observation", "style")
+FLAT_KEYS: tuple[str, ...] = ("observation", "style", "action_mask")
 
 
 def football_module(name: str) -> ModuleType:

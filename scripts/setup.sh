@@ -5,7 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-EXTRAS="${LCMSP_EXTRAS:-football,highway,talar,llm,rl,plots,dev}"
+EXTRAS="${LCMSP_EXTRAS:-football,highway,talar,llm,rl,plots,ray,dev}"
 APT_PACKAGES=(git cmake build-essential libgl1-mesa-dev libsdl2-dev libsdl2-image-dev
   libsdl2-ttf-dev libsdl2-gfx-dev libboost-all-dev libdirectfb-dev mesa-utils xvfb)
 

@@ -73,6 +73,7 @@ def test_football_ids_control_the_team_with_styles_and_masks(env_id):
         assert env.action_space == gym.spaces.Discrete(N_ACTIONS)
     else:
         assert env.action_space == gym.spaces.MultiDiscrete([N_ACTIONS] * players)
+    assert base.parallel_env.scenario.name == scenario
     assert base.parallel_env.possible_agents == [f"team_0_player_{i}" for i in range(players)]
 
     style = StyleGenerator(spec, seed=0).sample()
@@ -184,6 +185,7 @@ def test_flat_env_pickles_as_its_recipe():
 
 
 # ------------------------------------------------------------------ SuperSuit
+@pytest.mark.timeout(120)  # a crashed SuperSuit worker process can leave the parent waiting
 @pytest.mark.parametrize("num_cpus", [0, 2])
 def test_supersuit_vector_env_shares_one_policy_over_agents(num_cpus):
     import supersuit as ss
@@ -267,6 +269,7 @@ def ray_session():
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(300)
 def test_rllib_trains_a_shared_masked_policy(ray_session):
     import torch
 
