@@ -70,8 +70,8 @@ class RolloutConfig:
     """Steps per trajectory chunk (GAE runs over a chunk, bootstrapping its end)."""
     batch_size: int = 60_000
     """Agent transitions per update; chunks are collected until there are at least this many."""
-    step_timeout_s: float = 60.0
-    """A worker that does not answer a step within this time is restarted."""
+    step_timeout_s: float = 2.0
+    """A worker whose chunk takes longer than this many seconds per step is restarted (an engine step takes milliseconds)."""
     backend: str = "local"
     """Where workers run: "local" (processes on this machine) or "ray" (Ray actors)."""
     ray_address: str = ""

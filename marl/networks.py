@@ -36,6 +36,7 @@ class StyleActorCritic(nn.Module):
     def __init__(self, obs_dim: int, style_dim: int, n_actions: int, n_ids: int, state_dim: int | None,
                  config: NetworkConfig) -> None:
         super().__init__()
+        self.config = config
         self.obs_dim, self.style_dim, self.n_actions, self.n_ids = obs_dim, style_dim, n_actions, n_ids
         self.centralized = state_dim is not None
         h, hs = config.hidden, config.style_hidden

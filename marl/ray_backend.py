@@ -6,8 +6,8 @@ count the learner sees the same experience on either backend. Actors are
 created with ``max_restarts=-1``: when one dies (its process crashes or its
 node goes away) Ray restarts it; the learner then drops that worker's partial
 trajectories and gives the restarted actor fresh episodes, as with a local
-worker. The learner stays in the driver process and broadcasts nothing but
-actions: acting is batched in the learner, so weights never travel.
+worker. The learner stays in the driver process and sends its new weights
+with the first chunk after each update.
 """
 
 from __future__ import annotations
@@ -28,11 +28,11 @@ def _actor_class():
 
         @ray.remote(num_cpus=1, max_restarts=-1, max_task_retries=0)
         class EnvGroupActor:
-            def __init__(self, scenario: str, n_envs: int, env_kwargs: dict) -> None:
+            def __init__(self, scenario: str, n_envs: int, env_kwargs: dict, run_seed: int, env_offset: int) -> None:
                 import torch
 
                 torch.set_num_threads(1)
-                self.group = EnvGroup(scenario, n_envs, env_kwargs)
+                self.group = EnvGroup(scenario, n_envs, env_kwargs, run_seed, env_offset)
 
             def call(self, command: str, payload: tuple):
                 return getattr(self.group, command)(*payload)
@@ -65,11 +65,12 @@ def ensure_ray(address: str | None) -> None:
 class RayWorker:
     """One rollout worker as a Ray actor, with the interface of ``ProcessWorker``."""
 
-    def __init__(self, scenario: str, n_envs: int, env_kwargs: dict, start_timeout: float = 300.0) -> None:
+    def __init__(self, scenario: str, n_envs: int, env_kwargs: dict, run_seed: int = 0, env_offset: int = 0,
+                 start_timeout: float = 300.0) -> None:
         import ray
 
         self._ray = ray
-        self.actor = _actor_class().remote(scenario, n_envs, env_kwargs)
+        self.actor = _actor_class().remote(scenario, n_envs, env_kwargs, run_seed, env_offset)
         self._pending = None
         self.recover(start_timeout)
 

@@ -1,19 +1,25 @@
-"""Collecting experience: worker processes step envs, the learner acts for all of them at once.
+"""Collecting experience: each worker acts for its own envs with a copy of the learner's network.
 
-Each step the learner stacks the observations of every slot of every env into
-one batch and runs one forward pass of the learner's network (plus one per
-distinct past opponent in self-play), then sends each worker its envs'
-actions. Workers step their envs and reset finished episodes themselves. A
-chunk is ``trajectory_length`` steps; GAE runs over it, bootstrapping the end.
+A worker holds ``envs_per_worker`` envs and, at each chunk, the learner's
+current weights (sent only when they changed) and those of any past opponent
+in use. Every step it stacks the observations of every slot of all its envs
+into one batch and runs one forward pass of the learner's network (plus one
+per distinct past opponent in self-play), steps its envs and resets finished
+ones. After ``trajectory_length`` steps it computes GAE over the chunk,
+bootstrapping its end, and sends the learner's transitions back. One message
+per chunk instead of one per step matters: a pipe round trip costs
+milliseconds on small virtual machines, as much as an engine step.
 
 Episodes are seeded from (run seed, *boundary*, env, episode number), where a
 boundary is the update at which envs last started fresh episodes (the trainer
-does so at every checkpoint interval), so a run resumed from a checkpoint sees
-the same experience as one that was never stopped.
+does so at every checkpoint interval); actions are sampled with a generator
+seeded per chunk by the learner. So a run is a function of its seed and its
+worker and env counts, and a run resumed from a checkpoint sees the same
+experience as one that was never stopped.
 
-A worker that dies or does not answer within ``step_timeout_s`` is replaced by
-a new process with fresh episodes; the transitions its envs gave in the
-current chunk are dropped, with a warning, and training goes on.
+A worker that dies, or takes more than ``step_timeout_s`` per step of a chunk, is replaced by
+a new process with fresh episodes; its chunk is dropped, with a warning, and
+training goes on.
 """
 
 from __future__ import annotations
@@ -21,7 +27,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import warnings
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Callable, Mapping
 
 import numpy as np
 import torch
@@ -41,31 +47,178 @@ def episode_seed(run_seed: int, boundary: int, env_index: int, episode: int, res
     return int(np.random.SeedSequence([run_seed, boundary, env_index, episode, restart]).generate_state(1)[0])
 
 
+@dataclass
+class ChunkPart:
+    """One worker's share of a chunk: flat transitions of the learner's slots and the episodes that ended."""
+
+    arrays: dict[str, np.ndarray | None]
+    episodes: list[tuple[str, EpisodeSummary]]
+    opponents: list[str]
+    pending: list[str]
+
+
 class EnvGroup:
-    """The envs of one worker and the commands they answer."""
+    """The envs of one worker, the networks that act in them, and the commands they answer."""
 
-    def __init__(self, scenario: str, n_envs: int, env_kwargs: dict) -> None:
+    def __init__(self, scenario: str, n_envs: int, env_kwargs: dict, run_seed: int = 0, env_offset: int = 0) -> None:
         self.adapters = [make_adapter(scenario, **env_kwargs) for _ in range(n_envs)]
+        self.run_seed, self.env_offset = run_seed, env_offset
+        probe = self.adapters[0]
+        self.n_slots, self.slot_ids, self.slot_team = probe.n_slots, probe.slot_ids, probe.slot_team
+        self._net: StyleActorCritic | None = None
+        self._version = -1
+        self._opponent_nets: dict[str, StyleActorCritic] = {}
 
-    def reset(self, seeds: list[int], modes: list[str]) -> list[SlotArrays]:
-        return [adapter.reset(seed, mode) for adapter, seed, mode in zip(self.adapters, seeds, modes)]
+    def describe(self) -> dict:
+        a = self.adapters[0]
+        return {"n_slots": a.n_slots, "obs_dim": a.obs_dim, "style_dim": a.style_dim, "n_actions": a.n_actions,
+                "n_ids": a.n_ids, "state_dim": a.state_dim, "slot_ids": a.slot_ids, "slot_team": a.slot_team}
 
-    def step(self, actions: np.ndarray, next_seeds: list[int], next_modes: list[str]) -> list[tuple[StepResult, SlotArrays | None]]:
-        out = []
-        for adapter, action, seed, mode in zip(self.adapters, actions, next_seeds, next_modes):
-            result = adapter.step(action)
-            fresh = adapter.reset(seed, mode) if result.done else None
-            out.append((result, fresh))
-        return out
+    # ------------------------------------------------------------ episodes
+    def _seed(self, env: int) -> int:
+        return episode_seed(self.run_seed, self.boundary, self.env_offset + env, int(self._episode[env]), self._restarts)
+
+    def start(self, boundary: int, restarts: int, opponents: list[str], pending: list[str]) -> None:
+        """Fresh episodes in every env."""
+        self.boundary, self._restarts = boundary, restarts
+        self._episode = np.zeros(len(self.adapters), dtype=np.int64)
+        self.opponents, self.pending = list(opponents), list(pending)
+        self._current = [adapter.reset(self._seed(e), _mode_of(self.opponents[e])) for e, adapter in enumerate(self.adapters)]
+
+    # ------------------------------------------------------------ networks
+    def _load(self, meta: dict, version: int, weights: dict | None, opponents: dict[str, dict]) -> None:
+        from marl.checkpoint import build_network
+
+        if self._net is None:
+            self._net = build_network(meta).eval()
+        if weights is not None and version != self._version:
+            self._net.load_state_dict(weights)
+            self._version = version
+        for name, state in opponents.items():  # None: the worker has these weights already
+            if state is not None:
+                net = build_network(meta).eval()
+                net.load_state_dict(state)
+                self._opponent_nets[name] = net
+            elif name not in self._opponent_nets:
+                raise RuntimeError(f"opponent {name!r} was never sent to this worker")
+        for name in list(self._opponent_nets):
+            if name not in opponents:
+                del self._opponent_nets[name]
+
+    def _owners(self) -> np.ndarray:
+        owner = np.full((len(self.adapters), self.n_slots), "", dtype=object)
+        for env, opponent in enumerate(self.opponents):
+            if opponent != SELF and not opponent.startswith("builtin"):
+                owner[env, self.slot_team == 1] = opponent
+        return owner
+
+    def _act(self, current: dict, owner: np.ndarray, ids: np.ndarray, generator: torch.Generator,
+             out: tuple | None = None) -> np.ndarray:
+        """One forward pass per network over every live slot it plays; fills (log_probs, values) for the learner."""
+        live = current["live"]
+        actions = np.zeros(live.shape, dtype=np.int64)
+        for name in sorted(set(owner[live].tolist())):
+            rows = live & (owner == name)
+            net = self._net if name == "" else self._opponent_nets[name]
+            a, lp, v = net.act(*_tensors(current, ids, rows), generator=generator)
+            actions[rows] = a.numpy()
+            if name == "" and out is not None:
+                out[0][rows], out[1][rows] = lp.numpy(), v.numpy()
+        return actions
+
+    # ------------------------------------------------------------ collection
+    def collect(self, meta: dict, version: int, weights: dict | None, opponent_weights: dict[str, dict],
+                length: int, gamma: float, lam: float, sample_seed: int, upcoming: list[list[str]]) -> ChunkPart:
+        """``length`` steps of every env; ``upcoming[e]`` are the opponents of env e's next new episodes, in order."""
+        self._load(meta, version, weights, opponent_weights)
+        generator = torch.Generator().manual_seed(sample_seed)
+        upcoming = [list(queue) for queue in upcoming]
+        E, S = len(self.adapters), self.n_slots
+        ids = np.broadcast_to(self.slot_ids, (E, S))
+        first = self._current[0]
+        shape = (length, E, S)
+        obs = np.zeros(shape + first.obs.shape[1:], dtype=np.float32)
+        style = np.zeros(shape + first.style.shape[1:], dtype=np.float32)
+        mask = np.zeros(shape + first.mask.shape[1:], dtype=bool)
+        state = None if first.state is None else np.zeros(shape + first.state.shape[1:], dtype=np.float32)
+        actions = np.zeros(shape, dtype=np.int64)
+        log_probs = np.zeros(shape, dtype=np.float32)
+        values = np.zeros(shape, dtype=np.float32)
+        rewards = np.zeros(shape, dtype=np.float32)
+        dones = np.zeros(shape, dtype=bool)
+        learn = np.zeros(shape, dtype=bool)
+        episodes: list[tuple[str, EpisodeSummary]] = []
+        with torch.no_grad():
+            for t in range(length):
+                current = _stack(self._current)
+                owner = self._owners()
+                obs[t], style[t], mask[t] = current["obs"], current["style"], current["mask"]
+                if state is not None:
+                    state[t] = current["state"]
+                learn[t] = current["live"] & (owner == "")
+                actions[t] = self._act(current, owner, ids, generator, (log_probs[t], values[t]))
+                for env, adapter in enumerate(self.adapters):
+                    result = adapter.step(actions[t, env])
+                    rewards[t, env] = result.rewards
+                    dones[t, env] = result.done
+                    if result.truncated and result.final is not None and learn[t, env].any():
+                        # A time-limit cut is not a terminal state: bootstrap from the final observation.
+                        final = _stack([result.final])
+                        rows = learn[t, env][None, :]
+                        _, _, v_final = self._net.act(*_tensors(final, ids[:1], rows), generator=generator)
+                        rewards[t, env][rows[0]] += gamma * v_final.numpy()
+                    if result.summary is not None:
+                        episodes.append((self.opponents[env], result.summary))
+                    if result.done:
+                        self._episode[env] += 1
+                        self.opponents[env] = self.pending[env]
+                        self.pending[env] = upcoming[env].pop(0) if upcoming[env] else SELF
+                        self._current[env] = adapter.reset(self._seed(env), _mode_of(self.opponents[env]))
+                    else:
+                        self._current[env] = result.arrays
+            current = _stack(self._current)
+            last_values = np.zeros((E, S), dtype=np.float32)
+            rows = current["live"] & (self._owners() == "")
+            if rows.any():
+                _, _, v = self._net.act(*_tensors(current, ids, rows), generator=generator)
+                last_values[rows] = v.numpy()
+        advantages, returns = gae(rewards.reshape(length, -1), values.reshape(length, -1), dones.reshape(length, -1),
+                                  last_values.reshape(-1), gamma, lam)
+        keep = learn.reshape(-1)
+
+        def flat(x):
+            return x.reshape((-1,) + x.shape[3:])[keep]
+
+        arrays = {"obs": flat(obs), "style": flat(style), "mask": flat(mask), "agent_ids": flat(np.broadcast_to(ids, shape)),
+                  "actions": flat(actions), "old_log_probs": flat(log_probs), "old_values": flat(values),
+                  "advantages": advantages.reshape(-1)[keep], "returns": returns.reshape(-1)[keep],
+                  "state": None if state is None else flat(state)}
+        return ChunkPart(arrays, episodes, list(self.opponents), list(self.pending))
 
     def close(self) -> None:
         for adapter in self.adapters:
             adapter.close()
 
 
-def _worker_main(conn, scenario: str, n_envs: int, env_kwargs: dict) -> None:
+def _mode_of(opponent: str) -> str:
+    return opponent if opponent.startswith("builtin") else "agents"
+
+
+def _stack(arrays: list[SlotArrays]) -> dict[str, np.ndarray]:
+    out = {name: np.stack([getattr(a, name) for a in arrays]) for name in ("obs", "style", "mask", "live")}
+    out["state"] = None if arrays[0].state is None else np.stack([a.state for a in arrays])
+    return out
+
+
+def _tensors(current: dict, ids: np.ndarray, rows: np.ndarray):
+    state = None if current["state"] is None else torch.as_tensor(current["state"][rows])
+    return (torch.as_tensor(current["obs"][rows]), torch.as_tensor(current["style"][rows]),
+            torch.as_tensor(current["mask"][rows]), torch.as_tensor(ids[rows]), state)
+
+
+def _worker_main(conn, scenario: str, n_envs: int, env_kwargs: dict, run_seed: int, env_offset: int) -> None:
     torch.set_num_threads(1)
-    group = EnvGroup(scenario, n_envs, env_kwargs)
+    group = EnvGroup(scenario, n_envs, env_kwargs, run_seed, env_offset)
     conn.send(("ready", None))
     try:
         while True:
@@ -87,8 +240,8 @@ def _worker_main(conn, scenario: str, n_envs: int, env_kwargs: dict) -> None:
 class LocalWorker:
     """Envs stepped in the learner's own process (``num_workers=0``)."""
 
-    def __init__(self, scenario: str, n_envs: int, env_kwargs: dict) -> None:
-        self.group = EnvGroup(scenario, n_envs, env_kwargs)
+    def __init__(self, scenario: str, n_envs: int, env_kwargs: dict, run_seed: int = 0, env_offset: int = 0) -> None:
+        self.group = EnvGroup(scenario, n_envs, env_kwargs, run_seed, env_offset)
         self.pid = None
 
     def send(self, command: str, *payload) -> None:
@@ -108,10 +261,12 @@ class LocalWorker:
 class ProcessWorker:
     """Envs stepped in a child process, answering over a pipe."""
 
-    def __init__(self, scenario: str, n_envs: int, env_kwargs: dict, start_timeout: float = 120.0) -> None:
+    def __init__(self, scenario: str, n_envs: int, env_kwargs: dict, run_seed: int = 0, env_offset: int = 0,
+                 start_timeout: float = 120.0) -> None:
         context = mp.get_context("spawn")
         self._conn, child = context.Pipe()
-        self.process = context.Process(target=_worker_main, args=(child, scenario, n_envs, env_kwargs), daemon=True)
+        self.process = context.Process(target=_worker_main, args=(child, scenario, n_envs, env_kwargs, run_seed, env_offset),
+                                       daemon=True)
         self.process.start()
         child.close()
         self.receive(start_timeout)
@@ -163,17 +318,12 @@ class Chunk:
     dropped: int = 0
 
 
-def _stack(arrays: list[SlotArrays]) -> dict[str, np.ndarray]:
-    out = {name: np.stack([getattr(a, name) for a in arrays]) for name in ("obs", "style", "mask", "live")}
-    out["state"] = None if arrays[0].state is None else np.stack([a.state for a in arrays])
-    return out
-
 
 class Collector:
-    """Runs the workers and turns their steps into chunks for PPO."""
+    """Runs the workers and gathers their chunk parts into chunks for PPO."""
 
     def __init__(self, scenario: str, num_workers: int, envs_per_worker: int, seed: int,
-                 env_kwargs: dict | None = None, step_timeout_s: float = 60.0,
+                 env_kwargs: dict | None = None, step_timeout_s: float = 2.0,
                  backend: str = "local", ray_address: str = "") -> None:
         if backend not in ("local", "ray"):
             raise ValueError(f"rollout backend must be 'local' or 'ray', got {backend!r}")
@@ -190,54 +340,42 @@ class Collector:
         self._local = num_workers == 0 and backend == "local"
         self._n_workers = max(num_workers, 1)
         self.num_envs = self._n_workers * envs_per_worker
-        self.workers = [self._spawn() for _ in range(self._n_workers)]
-        probe = make_adapter(scenario, **self.env_kwargs) if not self._local else self.workers[0].group.adapters[0]
-        self.n_slots, self.obs_dim, self.style_dim = probe.n_slots, probe.obs_dim, probe.style_dim
-        self.n_actions, self.n_ids, self.state_dim = probe.n_actions, probe.n_ids, probe.state_dim
-        self.slot_ids, self.slot_team = probe.slot_ids.copy(), probe.slot_team.copy()
-        if not self._local:
-            probe.close()
+        self.workers = [self._spawn(w) for w in range(self._n_workers)]
+        shape = self.workers[0].request("describe", timeout=60.0)
+        self.n_slots, self.obs_dim, self.style_dim = shape["n_slots"], shape["obs_dim"], shape["style_dim"]
+        self.n_actions, self.n_ids, self.state_dim = shape["n_actions"], shape["n_ids"], shape["state_dim"]
+        self.slot_ids, self.slot_team = np.asarray(shape["slot_ids"]), np.asarray(shape["slot_team"])
         self.boundary = 0
-        self._episode = np.zeros(self.num_envs, dtype=np.int64)
         self._restarts = 0
-        self._current: list[SlotArrays] = []
+        self._sent_version = [-1] * self._n_workers
+        self._sent_snapshots: list[set[str]] = [set() for _ in range(self._n_workers)]
         self.opponents: list[str] = [SELF] * self.num_envs  # who plays team_1 in each env's current episode
-        self._pending: list[str] = [SELF] * self.num_envs  # ... and in its next one
+        self.pending: list[str] = [SELF] * self.num_envs  # ... and in its next one
 
-    def _spawn(self):
+    def _spawn(self, worker: int):
+        args = (self.scenario, self.envs_per_worker, self.env_kwargs, self.seed, worker * self.envs_per_worker)
         if self._local:
-            return LocalWorker(self.scenario, self.envs_per_worker, self.env_kwargs)
+            return LocalWorker(*args)
         if self.backend == "ray":
             from marl.ray_backend import RayWorker
 
-            return RayWorker(self.scenario, self.envs_per_worker, self.env_kwargs)
-        return ProcessWorker(self.scenario, self.envs_per_worker, self.env_kwargs)
+            return RayWorker(*args)
+        return ProcessWorker(*args)
 
     def _envs_of(self, worker: int) -> range:
         return range(worker * self.envs_per_worker, (worker + 1) * self.envs_per_worker)
 
-    def _seed(self, env: int) -> int:
-        return episode_seed(self.seed, self.boundary, env, int(self._episode[env]), self._restarts)
-
-    @staticmethod
-    def mode_of(opponent: str) -> str:
-        return opponent if opponent.startswith("builtin") else "agents"
-
     def start(self, boundary: int, opponents: list[str], pending: list[str]) -> None:
         """Start fresh episodes in every env (at a checkpoint boundary)."""
         self.boundary = boundary
-        self._episode[:] = 0
-        self.opponents, self._pending = list(opponents), list(pending)
-        self._current = [None] * self.num_envs
+        self.opponents, self.pending = list(opponents), list(pending)
         for worker in range(self._n_workers):
-            self._reset_worker(worker)
+            self._start_worker(worker)
 
-    def _reset_worker(self, worker: int) -> None:
+    def _start_worker(self, worker: int) -> None:
         envs = self._envs_of(worker)
-        seeds = [self._seed(e) for e in envs]
-        modes = [self.mode_of(self.opponents[e]) for e in envs]
-        for env, arrays in zip(envs, self.workers[worker].request("reset", seeds, modes, timeout=self.step_timeout_s)):
-            self._current[env] = arrays
+        self.workers[worker].request("start", self.boundary, self._restarts, [self.opponents[e] for e in envs],
+                                     [self.pending[e] for e in envs], timeout=60.0)
 
     def _restart(self, worker: int, error: Exception) -> None:
         warnings.warn(f"rollout worker {worker} failed ({error}); restarting it and dropping its partial trajectories",
@@ -250,135 +388,71 @@ class Collector:
                 self.workers[worker].close()
             except Exception:  # it is already broken; a new one replaces it
                 pass
-            self.workers[worker] = self._spawn()
-        self._reset_worker(worker)
+            self.workers[worker] = self._spawn(worker)
+        self._sent_version[worker] = -1
+        self._sent_snapshots[worker] = set()
+        self._start_worker(worker)
 
-    def collect(self, net: StyleActorCritic, length: int, gamma: float, lam: float, generator: torch.Generator,
-                opponent_nets: dict[str, StyleActorCritic], next_opponent: Callable[[], str]) -> Chunk:
-        """``length`` steps of every env; ``next_opponent()`` draws the opponent of each new episode."""
-        E, S = self.num_envs, self.n_slots
-        shape = (length, E, S)
-        obs = np.zeros(shape + (self.obs_dim,), dtype=np.float32)
-        style = np.zeros(shape + (self.style_dim,), dtype=np.float32)
-        mask = np.zeros(shape + (self.n_actions,), dtype=bool)
-        state = np.zeros(shape + (self.state_dim,), dtype=np.float32) if self.state_dim else None
-        actions = np.zeros(shape, dtype=np.int64)
-        log_probs = np.zeros(shape, dtype=np.float32)
-        values = np.zeros(shape, dtype=np.float32)
-        rewards = np.zeros(shape, dtype=np.float32)
-        dones = np.zeros(shape, dtype=bool)
-        learn = np.zeros(shape, dtype=bool)
-        dropped_envs: set[int] = set()
-        chunk = Chunk(batch=None)
-        ids = np.broadcast_to(self.slot_ids, (E, S))
+    def collect(self, net: StyleActorCritic, length: int, gamma: float, lam: float, sample_seed: int,
+                snapshots: Mapping[str, dict], next_opponent: Callable[[], str], version: int = 0) -> Chunk:
+        """``length`` steps of every env, acted by ``net``; its weights are resent when ``version`` changes.
 
-        for t in range(length):
-            current = _stack(self._current)
-            owner = self._owners()  # (E, S): "" = learner, else the opponent net's name; live decides who acts
-            live = current["live"]
-            obs[t], style[t], mask[t] = current["obs"], current["style"], current["mask"]
-            if state is not None:
-                state[t] = current["state"]
-            learn[t] = live & (owner == "")
-            step_actions = np.zeros((E, S), dtype=np.int64)
-            for name, rows in self._groups(owner, live).items():
-                model = net if name == "" else opponent_nets[name]
-                a, lp, v = model.act(*self._tensors(current, ids, rows), generator=generator)
-                step_actions[rows] = a.numpy()
-                if name == "":
-                    log_probs[t][rows], values[t][rows] = lp.numpy(), v.numpy()
-            actions[t] = step_actions
-            results = self._step_all(step_actions, dropped_envs)
-            for env, (result, fresh) in results.items():
-                rewards[t, env] = result.rewards
-                dones[t, env] = result.done
-                if result.truncated and result.final is not None:
-                    final = _stack([result.final])
-                    rows = np.zeros((1, S), dtype=bool)
-                    rows[0] = learn[t, env]
-                    if rows.any():
-                        _, _, v_final = net.act(*self._tensors(final, ids[:1], rows), generator=generator)
-                        rewards[t, env][rows[0]] += gamma * v_final.numpy()
-                if result.summary is not None:
-                    chunk.episodes.append((self.opponents[env], result.summary))
-                if result.done:
-                    self._episode[env] += 1
-                    self.opponents[env] = self._pending[env]
-                    self._pending[env] = next_opponent()
-                    self._current[env] = fresh
-                else:
-                    self._current[env] = result.arrays
+        ``snapshots`` are the past opponents by name; ``next_opponent()`` draws the
+        opponent of a new episode (the first two new episodes of each env in the chunk
+        draw from it; 5v5 episodes last 3,000 steps, so later ones do not occur).
+        """
+        from marl.checkpoint import network_meta
 
-        current = _stack(self._current)
-        last_values = np.zeros((E, S), dtype=np.float32)
-        rows = current["live"] & (self._owners() == "")
-        if rows.any():
-            _, _, v = net.act(*self._tensors(current, ids, rows), generator=generator)
-            last_values[rows] = v.numpy()
-        for env in dropped_envs:
-            learn[:, env] = False
-        advantages, returns = gae(rewards.reshape(length, -1), values.reshape(length, -1),
-                                  dones.reshape(length, -1), last_values.reshape(-1),
-                                  gamma, lam)
-        keep = learn.reshape(-1)
-        flat = lambda x: torch.as_tensor(x.reshape((-1,) + x.shape[3:])[keep])  # noqa: E731
-        chunk.batch = Batch(
-            obs=flat(obs), style=flat(style), mask=flat(mask), agent_ids=flat(np.broadcast_to(ids, shape)),
-            actions=flat(actions), old_log_probs=flat(log_probs), old_values=flat(values),
-            advantages=torch.as_tensor(advantages.reshape(-1)[keep]), returns=torch.as_tensor(returns.reshape(-1)[keep]),
-            state=None if state is None else flat(state),
-        )
-        chunk.agent_steps = int(keep.sum())
-        chunk.dropped = len(dropped_envs)
-        return chunk
-
-    def _owners(self) -> np.ndarray:
-        """(E, S) who acts in each slot: "" for the learner, else an opponent net's name."""
-        owner = np.full((self.num_envs, self.n_slots), "", dtype=object)
-        for env, opponent in enumerate(self.opponents):
-            if opponent != SELF and not opponent.startswith("builtin"):
-                owner[env, self.slot_team == 1] = opponent
-        return owner
-
-    @staticmethod
-    def _groups(owner: np.ndarray, live: np.ndarray) -> dict[str, np.ndarray]:
-        groups = {}
-        for name in sorted(set(owner[live].tolist())):
-            groups[name] = live & (owner == name)
-        return groups
-
-    def _tensors(self, current: dict, ids: np.ndarray, rows: np.ndarray):
-        state = None if current["state"] is None else torch.as_tensor(current["state"][rows])
-        return (torch.as_tensor(current["obs"][rows]), torch.as_tensor(current["style"][rows]),
-                torch.as_tensor(current["mask"][rows]), torch.as_tensor(ids[rows]), state)
-
-    def _step_all(self, actions: np.ndarray, dropped: set[int]) -> dict[int, tuple[StepResult, SlotArrays | None]]:
-        """Send every worker its actions first, then gather the answers: the workers step in parallel."""
+        meta = network_meta(net, self.scenario, net.config, self.state_dim)
+        upcoming = [[next_opponent() for _ in range(2)] for _ in range(self.num_envs)]
+        weights = net.state_dict()
         failed: dict[int, Exception] = {}
         for worker in range(self._n_workers):
             envs = list(self._envs_of(worker))
-            # The seed and opponent of the episode that starts if the current one ends now.
-            seeds = [episode_seed(self.seed, self.boundary, env, int(self._episode[env]) + 1, self._restarts)
-                     for env in envs]
-            modes = [self.mode_of(self._pending[env]) for env in envs]
+            needed = {name for e in envs for name in (self.opponents[e], self.pending[e], *upcoming[e])}
+            needed &= set(snapshots)
+            opponents = {name: None if name in self._sent_snapshots[worker] else snapshots[name] for name in needed}
+            send_weights = weights if self._sent_version[worker] != version else None
+            seed = int(np.random.SeedSequence([sample_seed, worker]).generate_state(1)[0])
             try:
-                self.workers[worker].send("step", actions[envs], seeds, modes)
+                self.workers[worker].send("collect", meta, version, send_weights, opponents, length, gamma, lam,
+                                          seed, [upcoming[e] for e in envs])
             except WorkerFailure as error:
                 failed[worker] = error
-        results = {}
+                continue
+            self._sent_snapshots[worker] = needed
+        parts: list[ChunkPart] = []
         for worker in range(self._n_workers):
-            envs = list(self._envs_of(worker))
-            if worker not in failed:
-                try:
-                    results.update(zip(envs, self.workers[worker].receive(self.step_timeout_s)))
-                    continue
-                except WorkerFailure as error:
-                    failed[worker] = error
-            dropped.update(envs)
+            if worker in failed:
+                continue
+            try:
+                part = self.workers[worker].receive(self.step_timeout_s * length)
+            except WorkerFailure as error:
+                failed[worker] = error
+                continue
+            self._sent_version[worker] = version
+            for offset, env in enumerate(self._envs_of(worker)):
+                self.opponents[env], self.pending[env] = part.opponents[offset], part.pending[offset]
+            parts.append(part)
         for worker, error in failed.items():
             self._restart(worker, error)
-        return results
+        chunk = Chunk(batch=_batch_of([p.arrays for p in parts]), dropped=len(failed) * self.envs_per_worker)
+        chunk.episodes = [episode for part in parts for episode in part.episodes]
+        chunk.agent_steps = len(chunk.batch)
+        return chunk
 
     def close(self) -> None:
         for worker in self.workers:
             worker.close()
+
+
+def _batch_of(parts: list[dict]) -> Batch:
+    names = ("obs", "style", "mask", "agent_ids", "actions", "old_log_probs", "old_values", "advantages", "returns",
+             "state")
+    values = {}
+    for name in names:
+        if not parts or parts[0][name] is None:
+            values[name] = None if name == "state" else torch.zeros(0)
+        else:
+            values[name] = torch.as_tensor(np.concatenate([p[name] for p in parts]))
+    return Batch(**values)

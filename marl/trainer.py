@@ -25,7 +25,7 @@ from marl.checkpoint import CHECKPOINT, POLICY, atomic_save, load_file, network_
 from marl.config import TrainConfig
 from marl.networks import StyleActorCritic
 from marl.ppo import Batch, LossStats, make_optimizer, ppo_update
-from marl.rollout import SELF, Collector
+from marl.rollout import Collector
 from marl.selfplay import OpponentPool
 
 
@@ -146,16 +146,6 @@ class Trainer:
         pending = [self.pool.sample(self.rng) for _ in range(n)]
         self.collector.start(self.update, opponents, pending)
 
-    def _opponent_nets(self) -> dict[str, StyleActorCritic]:
-        nets = {}
-        for name in set(self.collector.opponents) | set(self.collector._pending):
-            if name in self.pool.snapshots:
-                c = self.collector
-                net = StyleActorCritic(c.obs_dim, c.style_dim, c.n_actions, c.n_ids, c.state_dim, self.config.network)
-                net.load_state_dict(self.pool.snapshots[name])
-                nets[name] = net.eval()
-        return nets
-
     def run(self, progress: bool = True) -> list[UpdateLog]:
         from tqdm import tqdm
 
@@ -190,15 +180,13 @@ class Trainer:
         config = self.config
         start = time.perf_counter()
         chunks, transitions, env_steps = [], 0, 0
-        nets = self._opponent_nets()
         while transitions < config.rollout.batch_size:
             chunk = self.collector.collect(self.net, config.rollout.trajectory_length, config.ppo.gamma,
-                                           config.ppo.gae_lambda, self.generator, nets,
-                                           lambda: self.pool.sample(self.rng))
+                                           config.ppo.gae_lambda, int(self.rng.integers(2**31)), self.pool.snapshots,
+                                           lambda: self.pool.sample(self.rng), version=self.update)
             chunks.append(chunk)
             transitions += chunk.agent_steps
             env_steps += config.rollout.trajectory_length * self.collector.num_envs
-            nets.update({k: v for k, v in self._opponent_nets().items() if k not in nets})
         batch = _concat([c.batch for c in chunks if len(c.batch)])
         self.net.train()
         loss = ppo_update(self.net, self.optimizer, batch, config.ppo, self.generator)

@@ -76,22 +76,21 @@ def _net(c):
 
 @pytest.mark.parametrize("failure", ["killed", "hung"])
 def test_a_failed_worker_is_restarted_and_its_partial_trajectory_dropped(failure):
-    collector = _collector(timeout=3.0)
+    collector = _collector(timeout=0.5)
     try:
         net = _net(collector)
-        g = torch.Generator().manual_seed(0)
         collector.start(0, ["self", "self"], ["self", "self"])
-        healthy = collector.collect(net, 16, 0.99, 0.95, g, {}, lambda: "self")
+        healthy = collector.collect(net, 16, 0.99, 0.95, 0, {}, lambda: "self")
         assert healthy.dropped == 0 and healthy.agent_steps == 32
         victim = collector.workers[1].pid
         os.kill(victim, signal.SIGKILL if failure == "killed" else signal.SIGSTOP)
         with pytest.warns(RuntimeWarning, match="restarting"):
-            broken = collector.collect(net, 16, 0.99, 0.95, g, {}, lambda: "self")
+            broken = collector.collect(net, 16, 0.99, 0.95, 0, {}, lambda: "self")
         assert broken.dropped == 1 and broken.agent_steps == 16  # only the healthy env's transitions
         assert collector.workers[1].pid != victim
         with warnings.catch_warnings():
             warnings.simplefilter("error")
-            after = collector.collect(net, 16, 0.99, 0.95, g, {}, lambda: "self")
+            after = collector.collect(net, 16, 0.99, 0.95, 0, {}, lambda: "self")
         assert after.dropped == 0 and after.agent_steps == 32
     finally:
         if failure == "hung":

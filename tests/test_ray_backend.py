@@ -47,24 +47,23 @@ def test_ray_backend_matches_the_local_backend(local_ray, tmp_path):
 @pytest.mark.slow
 def test_a_killed_actor_is_restarted_by_ray_and_training_goes_on(local_ray):
     collector = Collector("grf-single-player", num_workers=2, envs_per_worker=1, seed=0, backend="ray",
-                          step_timeout_s=60.0)
+                          step_timeout_s=5.0)
     try:
         torch.manual_seed(0)
         net = StyleActorCritic(collector.obs_dim, collector.style_dim, collector.n_actions, collector.n_ids,
                                collector.state_dim, NetworkConfig(hidden=16, style_hidden=8))
-        g = torch.Generator().manual_seed(0)
         collector.start(0, ["self", "self"], ["self", "self"])
-        assert collector.collect(net, 8, 0.99, 0.95, g, {}, lambda: "self").agent_steps == 16
+        assert collector.collect(net, 8, 0.99, 0.95, 0, {}, lambda: "self").agent_steps == 16
         actor = collector.workers[0].actor
         old_pid = collector.workers[0].pid
         ray.kill(actor, no_restart=False)  # the process dies; Ray's fault tolerance brings it back
         with pytest.warns(RuntimeWarning, match="restarting"):
-            broken = collector.collect(net, 8, 0.99, 0.95, g, {}, lambda: "self")
+            broken = collector.collect(net, 8, 0.99, 0.95, 0, {}, lambda: "self")
         assert broken.dropped == 1 and broken.agent_steps == 8
         assert collector.workers[0].actor is actor and collector.workers[0].pid != old_pid
         with warnings.catch_warnings():
             warnings.simplefilter("error")
-            assert collector.collect(net, 8, 0.99, 0.95, g, {}, lambda: "self").agent_steps == 16
+            assert collector.collect(net, 8, 0.99, 0.95, 0, {}, lambda: "self").agent_steps == 16
     finally:
         collector.close()
 
