@@ -131,11 +131,14 @@ def main() -> None:
     parser.add_argument("--updates", type=int, default=4)
     parser.add_argument("--batch-size", type=int, default=8192, help="agent transitions per update")
     parser.add_argument("--run-dir", default="/tmp/lcmsp-bench-train")
+    parser.add_argument("--only", choices=["grf-5v5", "highway"], default=None, help="measure one scenario")
     args = parser.parse_args()
 
     results = {}
     for scenario, raw_target, name in (("grf-5v5", _raw_football, "train_vs_raw_engine"),
                                         ("highway", _raw_highway, "train_vs_raw_engine_highway")):
+        if args.only and scenario != args.only:
+            continue
         raw = raw_throughput(raw_target, args.seconds)
         trained, peak = train_throughput(scenario, args.updates, args.batch_size, f"{args.run_dir}/{scenario}")
         print(f"{scenario}: raw engine, 2 processes, random actions: {raw:9.1f} agent transitions/s")

@@ -64,8 +64,8 @@ class RolloutConfig:
 
     num_workers: int = 2
     """Worker processes stepping envs (0: step them in the learner process)."""
-    envs_per_worker: int = 1
-    """Envs each worker steps."""
+    envs_per_worker: int = 2
+    """Envs each worker steps (more amortise each step's forward pass over more agents)."""
     trajectory_length: int = 128
     """Steps per trajectory chunk (GAE runs over a chunk, bootstrapping its end)."""
     batch_size: int = 60_000
