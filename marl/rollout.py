@@ -101,8 +101,9 @@ class EnvGroup:
                 self._opponent_nets[name] = net
             elif name not in self._opponent_nets:
                 raise RuntimeError(f"opponent {name!r} was never sent to this worker")
+        in_use = set(self.opponents) | set(self.pending)  # an evicted snapshot may still be playing
         for name in list(self._opponent_nets):
-            if name not in opponents:
+            if name not in opponents and name not in in_use:
                 del self._opponent_nets[name]
 
     def _owners(self) -> np.ndarray:
@@ -435,11 +436,21 @@ class Collector:
                 self.opponents[env], self.pending[env] = part.opponents[offset], part.pending[offset]
             parts.append(part)
         for worker, error in failed.items():
+            evicted = self._evicted(snapshots)
+            for env in self._envs_of(worker):  # a new worker can only be given opponents still in the pool
+                if self.opponents[env] in evicted:
+                    self.opponents[env] = SELF
+                if self.pending[env] in evicted:
+                    self.pending[env] = SELF
             self._restart(worker, error)
         chunk = Chunk(batch=_batch_of([p.arrays for p in parts]), dropped=len(failed) * self.envs_per_worker)
         chunk.episodes = [episode for part in parts for episode in part.episodes]
         chunk.agent_steps = len(chunk.batch)
         return chunk
+
+    def _evicted(self, snapshots: Mapping[str, dict]) -> set[str]:
+        return {name for name in self.opponents + self.pending
+                if name != SELF and not name.startswith("builtin") and name not in snapshots}
 
     def close(self) -> None:
         for worker in self.workers:

@@ -121,3 +121,23 @@ def test_cli_trains_writes_a_loadable_policy_and_resumes(tmp_path):
     with pytest.raises(ValueError, match="grf-two-player policy"):
         load_inference_policy(run_dir, "grf-5v5")
     assert main(["train", "--scenario", "grf-two-player", "--ppo.gamma", "high"]) == 2
+
+
+def test_5v5_self_play_uses_snapshots_and_the_builtin_ai_and_survives_eviction(tmp_path):
+    config = TrainConfig.for_scenario("grf-5v5", **{
+        "updates": 4, "checkpoint_every": 2, "rollout.num_workers": 0, "rollout.envs_per_worker": 2,
+        "rollout.batch_size": 64, "rollout.trajectory_length": 16, "network.hidden": 32, "network.style_hidden": 16,
+        "selfplay.latest_prob": 0.0, "selfplay.builtin_prob": 0.5, "selfplay.snapshot_every": 1,
+        "selfplay.pool_size": 1,
+    })
+    trainer = Trainer(config, tmp_path, tensorboard=False)
+    try:
+        trainer.run(progress=False)
+        opponents = set(trainer.collector.opponents) | set(trainer.collector.pending)
+    finally:
+        trainer.close()
+    assert list(trainer.pool.snapshots) == ["snapshot_000004"]  # older ones were evicted
+    # The episodes started at update 2 still play the snapshot of update 2, evicted since.
+    assert "snapshot_000002" in opponents
+    assert any(name.startswith("builtin") for name in opponents)
+    assert all(h.agent_steps > 0 for h in trainer.history)
