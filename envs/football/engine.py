@@ -77,7 +77,7 @@ class Engine:
             raise ImportError(
                 "gfootball is not installed: run scripts/setup.sh (it builds gfootball 2.10.2 from source)"
             ) from error
-        players = f"agent:left_players={n_left},right_players={n_right}"
+        players = f"agent:left_players={n_left}" + (f",right_players={n_right}" if n_right else "")
         self._config = gf_config.Config({
             "level": level,
             "action_set": "v2",

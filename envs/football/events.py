@@ -98,10 +98,11 @@ class EventDetector:
 
     def _team_basics(self, view: TeamView, match_over: bool) -> StepEvents:
         outfield = view.own_pos[1:]
+        x_sum, y_sum = outfield.sum(axis=0)  # np.mean costs several times more at this size
         events = StepEvents(
             holds_ball=view.owner == OWNER_OWN,
-            mean_x=float(outfield[:, 0].mean()),
-            mean_y=float(outfield[:, 1].mean()),
+            mean_x=float(x_sum) / len(outfield),
+            mean_y=float(y_sum) / len(outfield),
             spacing=self._spacing(view),
             match_over=match_over,
         )

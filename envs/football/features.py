@@ -20,6 +20,7 @@ implicit.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,6 +36,7 @@ BALL_DIR_SCALE = np.array([10.0, 10.0, 2.5])
 BALL_DIR_CLIP = 3.0
 POS_SCALE = np.array([1.0, 1.0 / 0.42])
 REL_SCALE = np.array([0.5, 1.0 / 0.84])
+BALL_POS_SCALE = np.array([1.0, 1.0 / 0.42, 1.0 / 3.0])
 # A loose ball this close can be struck first time (about 1.5 m).
 KICK_REACH = 0.03
 
@@ -87,10 +89,7 @@ class FeatureLayout:
         return 7 * (self.n_own + self.n_opp) + 9 + 3 + 3 + len(GAME_MODES)
 
 
-def _one_hot(index: np.ndarray, size: int) -> np.ndarray:
-    out = np.zeros((len(index), size))
-    out[np.arange(len(index)), index] = 1.0
-    return out
+_OWNER_SLOT = {OWNER_NONE: 0, OWNER_OWN: 1, OWNER_OPP: 2}
 
 
 class FeatureEncoder:
@@ -99,6 +98,8 @@ class FeatureEncoder:
     def __init__(self, layout: FeatureLayout, game_duration: int) -> None:
         self.layout = layout
         self.game_duration = float(game_duration)
+        self._slices = layout.slices()
+        self._starts = {name: part.start for name, part in self._slices.items()}
         n = layout.n_own
         # others[c] = the teammates of player c, in order.
         self._others = np.array([[j for j in range(n) if j != c] for c in range(n)], dtype=np.int64)
@@ -129,7 +130,7 @@ class FeatureEncoder:
         if len(self._pair_a) == 0:
             return 0.0
         delta = view.own_pos[self._pair_a] - view.own_pos[self._pair_b]
-        return float(np.sqrt((delta ** 2).sum(-1)).mean())
+        return float(np.sqrt((delta ** 2).sum(-1)).sum()) / len(self._pair_a)
 
     def _offside(self, view: TeamView) -> np.ndarray:
         """1 for every player standing in an offside position (own team first)."""
@@ -167,9 +168,16 @@ class FeatureEncoder:
 
     # ------------------------------------------------------------- encode
     def encode(self, view: TeamView) -> tuple[np.ndarray, np.ndarray]:
-        """Features (k, dim) float32 and action masks (k, 19) int8 for the team's k agents."""
+        """Features (k, dim) float32 and action masks (k, 19) int8 for the team's k agents.
+
+        Written group by group into one preallocated array: this runs for every
+        team at every step, so it avoids temporaries and concatenations.
+        """
         c = view.controlled
         k = len(c)
+        rows = np.arange(k)
+        at = self._starts
+        out = np.zeros((k, self.layout.dim), dtype=np.float32)
         me = view.own_pos[c]
         ball2 = view.ball[:2]
         own_ball_dist = np.sqrt(((view.own_pos - ball2) ** 2).sum(-1))
@@ -177,56 +185,61 @@ class FeatureEncoder:
         my_ball_dist = own_ball_dist[c]
         owns = (view.owner == OWNER_OWN) & (view.owner_player == c)
 
+        o = at["controlling_player"]
+        my_dir = view.own_dir[c] * DIR_SCALE
+        out[:, o:o + 2] = me * POS_SCALE
+        out[:, o + 2:o + 4] = my_dir
+        out[:, o + 4] = np.sqrt((my_dir ** 2).sum(-1))
+        out[rows, o + 5 + view.own_roles[c]] = 1.0
+        out[:, o + 15] = view.own_tired[c]
+        out[:, o + 16] = owns
+        out[:, o + 17] = my_ball_dist * 0.5
+        out[:, o + 18] = np.sqrt((me[:, 0] - 1.0) ** 2 + me[:, 1] ** 2) * 0.5
+
+        o = at["ball"]
+        ball_dir = np.clip(view.ball_dir * BALL_DIR_SCALE, -BALL_DIR_CLIP, BALL_DIR_CLIP)
+        out[:, o:o + 3] = view.ball * BALL_POS_SCALE
+        out[:, o + 3:o + 6] = ball_dir
+        out[:, o + 6] = math.hypot(ball_dir[0], ball_dir[1])
+        out[:, o + 7:o + 10] = view.ball_rot
+        out[:, o + 10:o + 12] = (ball2 - me) * REL_SCALE
+        out[:, o + 12] = my_ball_dist * 0.5
+        out[:, o + 13 + _OWNER_SLOT[view.owner]] = 1.0
+        out[:, o + 16] = owns
+        out[:, o + 17] = pitch.in_penalty_area(view.ball[0], view.ball[1])
+
         own_blocks = self._players(view.own_pos, view.own_dir, view.own_tired, me)  # (k, n, 9)
         opp_blocks = self._players(view.opp_pos, view.opp_dir, view.opp_tired, me)  # (k, m, 9)
         others = self._others[c]  # (k, n-1)
-        mates = np.take_along_axis(own_blocks, others[:, :, None], axis=1)
-        rows = np.arange(k)
-        nearest_mate = mates[rows, mates[:, :, 7].argmin(axis=1)]
-        nearest_opp = opp_blocks[rows, opp_blocks[:, :, 7].argmin(axis=1)]
-
-        my_dir = view.own_dir[c] * DIR_SCALE
-        goal_dist = np.sqrt((me[:, 0] - 1.0) ** 2 + me[:, 1] ** 2)
-        controlling = np.concatenate([
-            me * POS_SCALE, my_dir, np.sqrt((my_dir ** 2).sum(-1))[:, None],
-            _one_hot(view.own_roles[c], N_ROLES), view.own_tired[c][:, None],
-            owns[:, None], (my_ball_dist * 0.5)[:, None], (goal_dist * 0.5)[:, None],
-        ], axis=1)
-
-        ball_dir = np.clip(view.ball_dir * BALL_DIR_SCALE, -BALL_DIR_CLIP, BALL_DIR_CLIP)
-        owner_one_hot = np.zeros(3)
-        owner_one_hot[{OWNER_NONE: 0, OWNER_OWN: 1, OWNER_OPP: 2}[view.owner]] = 1.0
-        ball_shared = np.concatenate([
-            view.ball * np.array([1.0, 1.0 / 0.42, 1.0 / 3.0]), ball_dir, [np.sqrt((ball_dir[:2] ** 2).sum())],
-            view.ball_rot,
-        ])
-        ball_rel = (ball2[None, :] - me) * REL_SCALE
-        in_box = float(pitch.in_penalty_area(view.ball[0], view.ball[1]))
-        ball = np.concatenate([
-            np.broadcast_to(ball_shared, (k, 10)), ball_rel, (my_ball_dist * 0.5)[:, None],
-            np.broadcast_to(owner_one_hot, (k, 3)), owns[:, None], np.full((k, 1), in_box),
-        ], axis=1)
+        mates = own_blocks[rows[:, None], others]
+        out[:, self._slices["teammates"]] = mates.reshape(k, -1)
+        out[:, self._slices["nearest_teammate"]] = mates[rows, mates[:, :, 7].argmin(axis=1)]
+        out[:, self._slices["opponents"]] = opp_blocks.reshape(k, -1)
+        out[:, self._slices["nearest_opponent"]] = opp_blocks[rows, opp_blocks[:, :, 7].argmin(axis=1)]
 
         mask = self.action_mask(view, owns, my_ball_dist)
-        team_shared = np.concatenate([
-            self.match_state(view), self._offside(view),
-            view.own_yellow, view.opp_yellow, ~view.own_active, ~view.opp_active,
-        ])
-        ball_dists = np.concatenate([own_ball_dist[others], np.broadcast_to(opp_ball_dist, (k, len(opp_ball_dist)))],
-                                    axis=1) * 0.5
-        area = np.concatenate([_one_hot(pitch.third_index(me[:, 0]), 3), _one_hot(pitch.channel_index(me[:, 1]), 3)],
-                              axis=1)
-        n_match = 3 + len(GAME_MODES)
-        parts = [
-            controlling, ball, mates.reshape(k, -1), nearest_mate, opp_blocks.reshape(k, -1), nearest_opp,
-            mask, np.broadcast_to(team_shared[:n_match], (k, n_match)),
-            np.broadcast_to(team_shared[n_match:], (k, len(team_shared) - n_match)),
-            view.sticky, ball_dists, area,
-        ]
+        out[:, self._slices["available_actions"]] = mask
+        o = at["match_state"]
+        out[:, o] = view.steps_left / self.game_duration
+        out[:, o + 1] = min(view.score_own, 10) / 10.0
+        out[:, o + 2] = min(view.score_opp, 10) / 10.0
+        out[:, o + 3 + view.game_mode] = 1.0
+        out[:, self._slices["offside"]] = self._offside(view)
+        o, n, m = at["cards"], self.layout.n_own, self.layout.n_opp
+        out[:, o:o + n] = view.own_yellow
+        out[:, o + n:o + n + m] = view.opp_yellow
+        out[:, o + n + m:o + 2 * n + m] = ~view.own_active
+        out[:, o + 2 * n + m:o + 2 * (n + m)] = ~view.opp_active
+        out[:, self._slices["sticky_actions"]] = view.sticky
+        o = at["distance_to_ball"]
+        out[:, o:o + n - 1] = own_ball_dist[others] * 0.5
+        out[:, o + n - 1:o + n - 1 + m] = opp_ball_dist * 0.5
+        o = at["active_area"]
+        out[rows, o + pitch.third_index(me[:, 0])] = 1.0
+        out[rows, o + 3 + pitch.channel_index(me[:, 1])] = 1.0
         if self.layout.n_own - 1 >= 2:
-            parts.append(np.full((k, 1), self.spacing(view)))
-        features = np.concatenate(parts, axis=1).astype(np.float32)
-        return features, mask
+            out[:, at["team_spacing"]] = self.spacing(view)
+        return out, mask
 
     def state(self, view: TeamView) -> np.ndarray:
         """The global state from the team's side: every player, the ball, possession and the match."""
@@ -235,11 +248,11 @@ class FeatureEncoder:
                                    yellow[:, None]], axis=1).reshape(-1)
 
         owner_one_hot = np.zeros(3)
-        owner_one_hot[{OWNER_NONE: 0, OWNER_OWN: 1, OWNER_OPP: 2}[view.owner]] = 1.0
+        owner_one_hot[_OWNER_SLOT[view.owner]] = 1.0
         return np.concatenate([
             team(view.own_pos, view.own_dir, view.own_tired, view.own_active, view.own_yellow),
             team(view.opp_pos, view.opp_dir, view.opp_tired, view.opp_active, view.opp_yellow),
-            view.ball * np.array([1.0, 1.0 / 0.42, 1.0 / 3.0]),
+            view.ball * BALL_POS_SCALE,
             np.clip(view.ball_dir * BALL_DIR_SCALE, -BALL_DIR_CLIP, BALL_DIR_CLIP), view.ball_rot,
             owner_one_hot, self.match_state(view),
         ]).astype(np.float32)

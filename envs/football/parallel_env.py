@@ -98,13 +98,18 @@ class FootballStyleEnv(ParallelEnv):
         self._generator = StyleGenerator(self.spec)
         self._styles = np.tile(self.spec.neutral(), (len(self.possible_agents), 1))
         self._weights = self.rewards.weights(self._styles)
-        self._engine = Engine(scenario.level, n_left=n, n_right=n)
+        # When only our team can be agents (it always plays on the left), the right side has no agent
+        # players at all: the engine's own AI plays it, which costs less than handing players to it.
+        if not scenario.both_teams_can_be_agents and scenario.random_sides:
+            raise ValueError(f"{scenario.name}: a scenario whose opponents are always the built-in AI keeps its sides")
+        n_right = n if scenario.both_teams_can_be_agents else 0
+        self._engine = Engine(scenario.level, n_left=n, n_right=n_right)
         self._rng = np.random.default_rng()
         self._team_side = [0, 1]
         self._masks = np.ones((len(self.possible_agents), N_ACTIONS), dtype=np.int8)
         self._stats: list[TeamStats] = [TeamStats(), TeamStats()]
-        self._idle_actions = np.zeros(n, dtype=np.int64)
-        self._ai_actions = np.full(n, BUILTIN_AI_ACTION, dtype=np.int64)
+        self._ai_actions = [np.full(n, BUILTIN_AI_ACTION, dtype=np.int64),
+                            np.full(n_right, BUILTIN_AI_ACTION, dtype=np.int64)]
 
     @staticmethod
     def _check_difficulty(difficulty: float) -> float:
@@ -197,7 +202,7 @@ class FootballStyleEnv(ParallelEnv):
             raise ValueError(f"{self.scenario.name}: the episode is over; call reset() before step()")
         chosen, replaced = self._validate_actions(actions)
         n = self.scenario.outfield_per_team
-        side_actions = [self._ai_actions, self._ai_actions]
+        side_actions = list(self._ai_actions)
         for team, side in enumerate(self._team_side[:len(self.teams)]):
             side_actions[side] = chosen[self._team_slice[team]]
         raw = self._engine.step(side_actions[0], side_actions[1])
