@@ -113,16 +113,14 @@ class FeatureEncoder:
         """(k, n, 9) per-player blocks of ``n`` players relative to ``k`` agents at ``me``."""
         k, n = me.shape[0], pos.shape[0]
         rel = pos[None, :, :] - me[:, None, :]
-        dist = np.sqrt((rel ** 2).sum(-1))
         scaled_dir = direction * DIR_SCALE
-        speed = np.sqrt((scaled_dir ** 2).sum(-1))
-        static = np.concatenate([pos * POS_SCALE, scaled_dir, speed[:, None]], axis=1)  # (n, 5)
         out = np.empty((k, n, PLAYER_BLOCK))
-        out[:, :, 0:2] = static[None, :, 0:2]
+        out[:, :, 0:2] = pos * POS_SCALE
         out[:, :, 2:4] = rel * REL_SCALE
-        out[:, :, 4:7] = static[None, :, 2:5]
-        out[:, :, 7] = dist * 0.5
-        out[:, :, 8] = tired[None, :]
+        out[:, :, 4:6] = scaled_dir
+        out[:, :, 6] = np.sqrt((scaled_dir ** 2).sum(-1))
+        out[:, :, 7] = np.sqrt((rel ** 2).sum(-1)) * 0.5
+        out[:, :, 8] = tired
         return out
 
     def spacing(self, view: TeamView) -> float:
@@ -134,14 +132,15 @@ class FeatureEncoder:
 
     def _offside(self, view: TeamView) -> np.ndarray:
         """1 for every player standing in an offside position (own team first)."""
-        ball_x = view.ball[0]
+        ball_x = float(view.ball[0])
         own_x, opp_x = view.own_pos[:, 0], view.opp_pos[:, 0]
         # Own attackers go towards +x; the line is the opponents' second-last player.
-        opp_line = np.sort(opp_x)[-2] if len(opp_x) >= 2 else 1.0
-        own_off = (own_x > np.maximum(opp_line, max(ball_x, 0.0)))
-        own_line = np.sort(own_x)[1] if len(own_x) >= 2 else -1.0
-        opp_off = (opp_x < np.minimum(own_line, min(ball_x, 0.0)))
-        return np.concatenate([own_off, opp_off]).astype(np.float64)
+        opp_line = sorted(opp_x.tolist())[-2] if len(opp_x) >= 2 else 1.0
+        own_line = sorted(own_x.tolist())[1] if len(own_x) >= 2 else -1.0
+        out = np.empty(len(own_x) + len(opp_x))
+        out[:len(own_x)] = own_x > max(opp_line, ball_x, 0.0)
+        out[len(own_x):] = opp_x < min(own_line, ball_x, 0.0)
+        return out
 
     def action_mask(self, view: TeamView, owns: np.ndarray, ball_dist: np.ndarray) -> np.ndarray:
         """(k, 19) legal actions: kicks need the ball, sliding needs the opponent to have it, toggles need their state."""
@@ -212,9 +211,9 @@ class FeatureEncoder:
         opp_blocks = self._players(view.opp_pos, view.opp_dir, view.opp_tired, me)  # (k, m, 9)
         others = self._others[c]  # (k, n-1)
         mates = own_blocks[rows[:, None], others]
-        out[:, self._slices["teammates"]] = mates.reshape(k, -1)
+        out[:, self._slices["teammates"]] = mates.reshape(k, PLAYER_BLOCK * len(view.own_pos) - PLAYER_BLOCK)
         out[:, self._slices["nearest_teammate"]] = mates[rows, mates[:, :, 7].argmin(axis=1)]
-        out[:, self._slices["opponents"]] = opp_blocks.reshape(k, -1)
+        out[:, self._slices["opponents"]] = opp_blocks.reshape(k, PLAYER_BLOCK * len(view.opp_pos))
         out[:, self._slices["nearest_opponent"]] = opp_blocks[rows, opp_blocks[:, :, 7].argmin(axis=1)]
 
         mask = self.action_mask(view, owns, my_ball_dist)
