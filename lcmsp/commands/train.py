@@ -21,7 +21,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--backend", dest="cfg:rollout.backend", choices=["local", "ray"], default=None,
                         help="where rollout workers run (same as --rollout.backend)")
-    parser.add_argument("--address", dest="cfg:rollout.ray_address", default=None,
+    parser.add_argument("--address", dest="cfg:rollout.ray_address", default=None, metavar="ADDR",
                         help="Ray cluster address for --backend ray (same as --rollout.ray_address)")
     defaults = TrainConfig()
     for name, kind in field_types(defaults).items():
