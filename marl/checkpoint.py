@@ -36,6 +36,9 @@ def atomic_save(obj: Any, path: Path) -> None:
             torch.save(obj, file)
             file.flush()
             os.fsync(file.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(temporary, 0o666 & ~umask)  # mkstemp's 0600 would make shipped checkpoints private
         os.replace(temporary, path)
     except BaseException:
         if os.path.exists(temporary):
