@@ -32,7 +32,7 @@ from typing import Callable, Mapping
 import numpy as np
 import torch
 
-from marl.adapters import EpisodeSummary, SlotArrays, StepResult, make_adapter
+from marl.adapters import EpisodeSummary, SlotArrays, make_adapter
 from marl.networks import StyleActorCritic
 from marl.ppo import Batch, gae
 

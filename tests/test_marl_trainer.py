@@ -6,7 +6,6 @@ import os
 import signal
 import warnings
 
-import numpy as np
 import pytest
 import torch
 

@@ -201,7 +201,6 @@ class FootballStyleEnv(ParallelEnv):
         if not self.agents:
             raise ValueError(f"{self.scenario.name}: the episode is over; call reset() before step()")
         chosen, replaced = self._validate_actions(actions)
-        n = self.scenario.outfield_per_team
         side_actions = list(self._ai_actions)
         for team, side in enumerate(self._team_side[:len(self.teams)]):
             side_actions[side] = chosen[self._team_slice[team]]
@@ -211,7 +210,7 @@ class FootballStyleEnv(ParallelEnv):
         views = [team_view(raw, 0), team_view(raw, 1)]
         self._views = views
         side_events = self._events.step(views, match_over=done)
-        # Stats are kept per team (index into self._stats by team order; team_1 exists even if it is the AI).
+        # Stats and events by team (team_1 is tracked even when the built-in AI plays it).
         team_events = [side_events[self._team_side[0]], side_events[self._team_side[1]]]
         for stats, events in zip(self._stats, team_events):
             stats.update(events)

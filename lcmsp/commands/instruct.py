@@ -97,10 +97,9 @@ def run(args: argparse.Namespace) -> int:
             **({"opponent": "builtin_ai"} if args.scenario == "grf-5v5" else {}))
         apply, target = controls.football_applier(env), args.target
     controller = controls.InstructionController(translator, args.scenario, apply, default_target=target, script=script)
-    reader = None
     if not script:
         print("type an instruction and press Enter (Ctrl-D to finish)", file=sys.stderr)
-        reader = controls.LineReader(sys.stdin, controller, on_error=lambda m: print(m, file=sys.stderr)).start()
+        controls.LineReader(sys.stdin, controller, on_error=lambda m: print(m, file=sys.stderr)).start()
 
     def emit(episode: int, segment: _Segment, instruction: str | None, style) -> None:
         entry = {"episode": episode, "instruction": instruction, "steps": segment.steps, "reward": segment.reward,

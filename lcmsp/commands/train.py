@@ -7,7 +7,6 @@ field: ``--updates 50 --ppo.learning_rate 1e-4 --rollout.num_workers 2``.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 
 from marl.config import SCENARIOS, TrainConfig, field_types
 

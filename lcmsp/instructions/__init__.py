@@ -32,7 +32,7 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
-from envs.styles import StyleKind, StyleSpec, get_spec
+from envs.styles import StyleKind, get_spec
 
 NORMAL, LONG, SHORT, UNSEEN, INFERENCE = "normal", "long", "short", "unseen", "inference"
 TYPES: tuple[str, ...] = (NORMAL, LONG, SHORT, UNSEEN, INFERENCE)
