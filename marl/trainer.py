@@ -246,6 +246,7 @@ class Trainer:
     def _log(self, log: UpdateLog) -> None:
         with (self.run_dir / "progress.jsonl").open("a") as file:
             record = {"update": log.update, "env_steps": log.env_steps, "steps_per_s": log.steps_per_s,
+                      "seconds": log.seconds,
                       "mean_return": log.mean_return, "episodes": log.episodes, "loss": vars(log.loss),
                       "term_returns": log.term_returns, "metrics": log.metrics, "style_metrics": log.style_metrics,
                       "opponents": log.opponents}
