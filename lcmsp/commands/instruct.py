@@ -108,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
             print(json.dumps(entry), flush=True)
             return
         print(f"\nepisode {episode}, {segment.steps} steps under: {instruction or '(initial style)'}")
-        print("  style:   " + ", ".join(f"{k}={v}" for k, v in entry["style"].items() if v))
+        print("  style:   " + ", ".join(f"{k}={v}" for k, v in entry["style"].items()))
         print("  metrics: " + ", ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}"
                                        for k, v in entry["metrics"].items()))
 
