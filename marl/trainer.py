@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from envs.styles import get_spec
 from marl.checkpoint import CHECKPOINT, POLICY, atomic_save, load_file, network_meta, save_policy
 from marl.config import TrainConfig
 from marl.networks import StyleActorCritic
@@ -197,10 +198,10 @@ class Trainer:
 
     def _summarise(self, chunks, loss: LossStats, transitions: int, steps_per_s: float, seconds: float) -> UpdateLog:
         episodes = [(opponent, summary) for chunk in chunks for opponent, summary in chunk.episodes]
-        learner_team = self.collector_team_name()
+        learner_team = "ego" if self.config.scenario == "highway" else "team_0"
         returns, terms, metrics = [], {}, {}
         style_metrics: dict[str, list[tuple[float, float]]] = {}
-        spec = self.collector_spec()
+        spec = get_spec(self.config.scenario)
         for opponent, summary in episodes:
             if learner_team not in summary.term_returns:
                 continue
@@ -216,10 +217,8 @@ class Trainer:
                 value = summary.metrics[learner_team].get(metric)
                 if value is not None:
                     style_metrics.setdefault(f"{metric}|{param}", []).append((float(style[spec.index(param)]), float(value)))
-            if self.pool.enabled and summary.result:
+            if self.pool.enabled:  # 5v5 only, whose summaries always carry the result
                 self.pool.record(opponent, summary.result[learner_team])
-            elif self.pool.enabled:
-                self.pool.record(opponent, 0)
         split = {}
         for key, pairs in style_metrics.items():
             low = [m for s, m in pairs if s < 0.5]
@@ -234,14 +233,6 @@ class Trainer:
             term_returns={k: float(np.mean(v)) for k, v in terms.items()},
             metrics={k: float(np.mean(v)) for k, v in metrics.items()}, style_metrics=split, opponents=opponents,
         )
-
-    def collector_team_name(self) -> str:
-        return "ego" if self.config.scenario == "highway" else "team_0"
-
-    def collector_spec(self):
-        from envs.styles import get_spec
-
-        return get_spec(self.config.scenario)
 
     def _log(self, log: UpdateLog) -> None:
         with (self.run_dir / "progress.jsonl").open("a") as file:
