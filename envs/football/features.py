@@ -99,6 +99,7 @@ class FeatureEncoder:
         self.layout = layout
         self.game_duration = float(game_duration)
         self._slices = layout.slices()
+        self._dim = layout.dim
         self._starts = {name: part.start for name, part in self._slices.items()}
         n = layout.n_own
         # others[c] = the teammates of player c, in order.
@@ -107,6 +108,15 @@ class FeatureEncoder:
         pairs = [(a, b) for i, a in enumerate(outfield) for b in outfield[i + 1:]]
         self._pair_a = np.array([a for a, _ in pairs], dtype=np.int64)
         self._pair_b = np.array([b for _, b in pairs], dtype=np.int64)
+        self._rows = [np.arange(k) for k in range(n + 1)]
+        # Columns that are the same for every agent of a team, filled by one assignment in encode().
+        ball, match = self._starts["ball"], self._starts["match_state"]
+        self._common = np.r_[
+            ball:ball + 10, ball + 13:ball + 16, ball + 17,
+            match:match + 3 + len(GAME_MODES),
+            self._slices["offside"], self._slices["cards"],
+            self._starts["distance_to_ball"] + n - 1:self._slices["distance_to_ball"].stop,
+        ]
 
     # ------------------------------------------------------------- pieces
     def _players(self, pos: np.ndarray, direction: np.ndarray, tired: np.ndarray, me: np.ndarray) -> np.ndarray:
@@ -130,17 +140,14 @@ class FeatureEncoder:
         delta = view.own_pos[self._pair_a] - view.own_pos[self._pair_b]
         return float(np.sqrt((delta ** 2).sum(-1)).sum()) / len(self._pair_a)
 
-    def _offside(self, view: TeamView) -> np.ndarray:
-        """1 for every player standing in an offside position (own team first)."""
+    def _offside(self, view: TeamView) -> list[float]:
+        """1.0 for every player standing in an offside position (own team first)."""
         ball_x = float(view.ball[0])
-        own_x, opp_x = view.own_pos[:, 0], view.opp_pos[:, 0]
+        own_x, opp_x = view.own_pos[:, 0].tolist(), view.opp_pos[:, 0].tolist()
         # Own attackers go towards +x; the line is the opponents' second-last player.
-        opp_line = sorted(opp_x.tolist())[-2] if len(opp_x) >= 2 else 1.0
-        own_line = sorted(own_x.tolist())[1] if len(own_x) >= 2 else -1.0
-        out = np.empty(len(own_x) + len(opp_x))
-        out[:len(own_x)] = own_x > max(opp_line, ball_x, 0.0)
-        out[len(own_x):] = opp_x < min(own_line, ball_x, 0.0)
-        return out
+        own_limit = max(sorted(opp_x)[-2] if len(opp_x) >= 2 else 1.0, ball_x, 0.0)
+        opp_limit = min(sorted(own_x)[1] if len(own_x) >= 2 else -1.0, ball_x, 0.0)
+        return [float(x > own_limit) for x in own_x] + [float(x < opp_limit) for x in opp_x]
 
     def action_mask(self, view: TeamView, owns: np.ndarray, ball_dist: np.ndarray) -> np.ndarray:
         """(k, 19) legal actions: kicks need the ball, sliding needs the opponent to have it, toggles need their state."""
@@ -166,73 +173,82 @@ class FeatureEncoder:
         return out
 
     # ------------------------------------------------------------- encode
+    def _common_values(self, view: TeamView, opp_ball_dist: np.ndarray) -> list[float]:
+        """The values of ``self._common``, in its order, as Python floats (cheaper than many small numpy writes)."""
+        bx, by, bz = view.ball.tolist()
+        dx, dy, dz = view.ball_dir.tolist()
+        dx = min(max(dx * BALL_DIR_SCALE[0], -BALL_DIR_CLIP), BALL_DIR_CLIP)
+        dy = min(max(dy * BALL_DIR_SCALE[1], -BALL_DIR_CLIP), BALL_DIR_CLIP)
+        dz = min(max(dz * BALL_DIR_SCALE[2], -BALL_DIR_CLIP), BALL_DIR_CLIP)
+        owner = [0.0, 0.0, 0.0]
+        owner[_OWNER_SLOT[view.owner]] = 1.0
+        modes = [0.0] * len(GAME_MODES)
+        modes[view.game_mode] = 1.0
+        return [
+            bx * BALL_POS_SCALE[0], by * BALL_POS_SCALE[1], bz * BALL_POS_SCALE[2], dx, dy, dz, math.hypot(dx, dy),
+            *view.ball_rot.tolist(), *owner, float(pitch.in_penalty_area(bx, by)),
+            view.steps_left / self.game_duration, min(view.score_own, 10) / 10.0, min(view.score_opp, 10) / 10.0,
+            *modes,
+            *self._offside(view),
+            *view.own_yellow.tolist(), *view.opp_yellow.tolist(),
+            *(~view.own_active).tolist(), *(~view.opp_active).tolist(),
+            *(opp_ball_dist * 0.5).tolist(),
+        ]
+
     def encode(self, view: TeamView) -> tuple[np.ndarray, np.ndarray]:
         """Features (k, dim) float32 and action masks (k, 19) int8 for the team's k agents.
 
         Written group by group into one preallocated array: this runs for every
-        team at every step, so it avoids temporaries and concatenations.
+        team at every step, so it avoids temporaries and concatenations, and the
+        values shared by the team's agents go in with one assignment.
         """
         c = view.controlled
         k = len(c)
-        rows = np.arange(k)
+        rows = self._rows[k]
         at = self._starts
-        out = np.zeros((k, self.layout.dim), dtype=np.float32)
+        n_own = len(view.own_pos)
+        out = np.zeros((k, self._dim), dtype=np.float32)
         me = view.own_pos[c]
         ball2 = view.ball[:2]
-        own_ball_dist = np.sqrt(((view.own_pos - ball2) ** 2).sum(-1))
-        opp_ball_dist = np.sqrt(((view.opp_pos - ball2) ** 2).sum(-1))
+        ball_dist = np.sqrt(((np.concatenate((view.own_pos, view.opp_pos)) - ball2) ** 2).sum(-1))
+        own_ball_dist = ball_dist[:n_own]
         my_ball_dist = own_ball_dist[c]
         owns = (view.owner == OWNER_OWN) & (view.owner_player == c)
+        out[:, self._common] = self._common_values(view, ball_dist[n_own:])
+
+        # Own and opposing players in one pass: (k, n + m, 9), own first.
+        blocks = self._players(np.concatenate((view.own_pos, view.opp_pos)),
+                               np.concatenate((view.own_dir, view.opp_dir)),
+                               np.concatenate((view.own_tired, view.opp_tired)), me)
+        mine = blocks[rows, c]  # the agent's own block: position, displacement, speed, tiredness
 
         o = at["controlling_player"]
-        my_dir = view.own_dir[c] * DIR_SCALE
-        out[:, o:o + 2] = me * POS_SCALE
-        out[:, o + 2:o + 4] = my_dir
-        out[:, o + 4] = np.sqrt((my_dir ** 2).sum(-1))
+        out[:, o:o + 2] = mine[:, 0:2]
+        out[:, o + 2:o + 5] = mine[:, 4:7]
         out[rows, o + 5 + view.own_roles[c]] = 1.0
-        out[:, o + 15] = view.own_tired[c]
+        out[:, o + 15] = mine[:, 8]
         out[:, o + 16] = owns
         out[:, o + 17] = my_ball_dist * 0.5
         out[:, o + 18] = np.sqrt((me[:, 0] - 1.0) ** 2 + me[:, 1] ** 2) * 0.5
 
         o = at["ball"]
-        ball_dir = np.clip(view.ball_dir * BALL_DIR_SCALE, -BALL_DIR_CLIP, BALL_DIR_CLIP)
-        out[:, o:o + 3] = view.ball * BALL_POS_SCALE
-        out[:, o + 3:o + 6] = ball_dir
-        out[:, o + 6] = math.hypot(ball_dir[0], ball_dir[1])
-        out[:, o + 7:o + 10] = view.ball_rot
         out[:, o + 10:o + 12] = (ball2 - me) * REL_SCALE
         out[:, o + 12] = my_ball_dist * 0.5
-        out[:, o + 13 + _OWNER_SLOT[view.owner]] = 1.0
         out[:, o + 16] = owns
-        out[:, o + 17] = pitch.in_penalty_area(view.ball[0], view.ball[1])
 
-        own_blocks = self._players(view.own_pos, view.own_dir, view.own_tired, me)  # (k, n, 9)
-        opp_blocks = self._players(view.opp_pos, view.opp_dir, view.opp_tired, me)  # (k, m, 9)
+        own_blocks, opp_blocks = blocks[:, :n_own], blocks[:, n_own:]
         others = self._others[c]  # (k, n-1)
         mates = own_blocks[rows[:, None], others]
-        out[:, self._slices["teammates"]] = mates.reshape(k, PLAYER_BLOCK * len(view.own_pos) - PLAYER_BLOCK)
+        out[:, self._slices["teammates"]] = mates.reshape(k, PLAYER_BLOCK * n_own - PLAYER_BLOCK)
         out[:, self._slices["nearest_teammate"]] = mates[rows, mates[:, :, 7].argmin(axis=1)]
         out[:, self._slices["opponents"]] = opp_blocks.reshape(k, PLAYER_BLOCK * len(view.opp_pos))
         out[:, self._slices["nearest_opponent"]] = opp_blocks[rows, opp_blocks[:, :, 7].argmin(axis=1)]
 
         mask = self.action_mask(view, owns, my_ball_dist)
         out[:, self._slices["available_actions"]] = mask
-        o = at["match_state"]
-        out[:, o] = view.steps_left / self.game_duration
-        out[:, o + 1] = min(view.score_own, 10) / 10.0
-        out[:, o + 2] = min(view.score_opp, 10) / 10.0
-        out[:, o + 3 + view.game_mode] = 1.0
-        out[:, self._slices["offside"]] = self._offside(view)
-        o, n, m = at["cards"], self.layout.n_own, self.layout.n_opp
-        out[:, o:o + n] = view.own_yellow
-        out[:, o + n:o + n + m] = view.opp_yellow
-        out[:, o + n + m:o + 2 * n + m] = ~view.own_active
-        out[:, o + 2 * n + m:o + 2 * (n + m)] = ~view.opp_active
         out[:, self._slices["sticky_actions"]] = view.sticky
         o = at["distance_to_ball"]
-        out[:, o:o + n - 1] = own_ball_dist[others] * 0.5
-        out[:, o + n - 1:o + n - 1 + m] = opp_ball_dist * 0.5
+        out[:, o:o + n_own - 1] = own_ball_dist[others] * 0.5
         o = at["active_area"]
         out[rows, o + pitch.third_index(me[:, 0])] = 1.0
         out[rows, o + 3 + pitch.channel_index(me[:, 1])] = 1.0

@@ -50,10 +50,10 @@ def shot_zone(x: float, y: float) -> str | None:
 
 
 def third_index(x: np.ndarray | float) -> np.ndarray:
-    """0 back, 1 middle, 2 front third."""
-    return np.digitize(x, (-THIRD_X, THIRD_X))
+    """0 back, 1 middle, 2 front third (a boundary belongs to the third in front of it)."""
+    return (np.asarray(x) >= -THIRD_X).astype(np.int64) + (np.asarray(x) >= THIRD_X)
 
 
 def channel_index(y: np.ndarray | float) -> np.ndarray:
-    """0 left, 1 centre, 2 right channel."""
-    return np.digitize(y, (-CHANNEL_Y, CHANNEL_Y))
+    """0 left, 1 centre, 2 right channel (a boundary belongs to the channel to its right)."""
+    return (np.asarray(y) >= -CHANNEL_Y).astype(np.int64) + (np.asarray(y) >= CHANNEL_Y)

@@ -47,40 +47,56 @@ class TeamView:
     game_mode: int
 
 
+def _keys(team: str) -> tuple[str, ...]:
+    return tuple(f"{team}_{name}" for name in (
+        "team", "team_direction", "team_tired_factor", "team_active", "team_yellow_card", "team_roles",
+        "agent_sticky_actions", "agent_controlled_player"))
+
+
+_SIDE_KEYS = ((_keys("left"), _keys("right")), (_keys("right"), _keys("left")))
+_FLIP2 = np.array([-1.0, -1.0])
+_FLIP3 = np.array([-1.0, -1.0, 1.0])
+
+
 def team_view(raw: RawObservation, side: int) -> TeamView:
-    """The view of the team on ``side`` (0 = left, 1 = right)."""
-    own, opp = ("left", "right") if side == 0 else ("right", "left")
-    sign = 1.0 if side == 0 else -1.0
+    """The view of the team on ``side`` (0 = left, 1 = right).
+
+    The left team's view shares the raw observation's arrays (gfootball builds
+    fresh ones every step); nothing downstream writes to a view.
+    """
+    own, opp = _SIDE_KEYS[side]
     owned = int(raw["ball_owned_team"])
     if owned == -1:
         owner = OWNER_NONE
     else:
         owner = OWNER_OWN if owned == side else OWNER_OPP
-    sticky = np.asarray(raw[f"{own}_agent_sticky_actions"], dtype=np.float32).reshape(-1, len(MIRROR_STICKY))
+    sticky = np.asarray(raw[own[6]], dtype=np.float32).reshape(-1, len(MIRROR_STICKY))
+    own_pos, own_dir, opp_pos, opp_dir = raw[own[0]], raw[own[1]], raw[opp[0]], raw[opp[1]]
+    ball, ball_dir = raw["ball"], raw["ball_direction"]
     if side == 1:
         sticky = sticky[:, MIRROR_STICKY]
-    flip2 = np.array([sign, sign])
-    flip3 = np.array([sign, sign, 1.0])
+        own_pos, own_dir, opp_pos, opp_dir = own_pos * _FLIP2, own_dir * _FLIP2, opp_pos * _FLIP2, opp_dir * _FLIP2
+        ball, ball_dir = ball * _FLIP3, ball_dir * _FLIP3
     score = raw["score"]
     return TeamView(
-        own_pos=raw[f"{own}_team"] * flip2,
-        own_dir=raw[f"{own}_team_direction"] * flip2,
-        own_tired=np.asarray(raw[f"{own}_team_tired_factor"], dtype=np.float64),
-        own_active=np.asarray(raw[f"{own}_team_active"], dtype=bool),
-        own_yellow=np.asarray(raw[f"{own}_team_yellow_card"], dtype=np.float64),
-        own_roles=np.asarray(raw[f"{own}_team_roles"], dtype=np.int64),
-        opp_pos=raw[f"{opp}_team"] * flip2,
-        opp_dir=raw[f"{opp}_team_direction"] * flip2,
-        opp_tired=np.asarray(raw[f"{opp}_team_tired_factor"], dtype=np.float64),
-        opp_active=np.asarray(raw[f"{opp}_team_active"], dtype=bool),
-        opp_yellow=np.asarray(raw[f"{opp}_team_yellow_card"], dtype=np.float64),
-        opp_roles=np.asarray(raw[f"{opp}_team_roles"], dtype=np.int64),
-        ball=raw["ball"] * flip3,
-        ball_dir=raw["ball_direction"] * flip3,
+        own_pos=own_pos,
+        own_dir=own_dir,
+        own_tired=np.asarray(raw[own[2]], dtype=np.float64),
+        own_active=np.asarray(raw[own[3]], dtype=bool),
+        own_yellow=np.asarray(raw[own[4]], dtype=np.float64),
+        own_roles=np.asarray(raw[own[5]], dtype=np.int64),
+        opp_pos=opp_pos,
+        opp_dir=opp_dir,
+        opp_tired=np.asarray(raw[opp[2]], dtype=np.float64),
+        opp_active=np.asarray(raw[opp[3]], dtype=bool),
+        opp_yellow=np.asarray(raw[opp[4]], dtype=np.float64),
+        opp_roles=np.asarray(raw[opp[5]], dtype=np.int64),
+        ball=ball,
+        ball_dir=ball_dir,
         ball_rot=np.asarray(raw["ball_rotation"], dtype=np.float64),
         owner=owner,
         owner_player=int(raw["ball_owned_player"]) if owner != OWNER_NONE else -1,
-        controlled=np.asarray(raw[f"{own}_agent_controlled_player"], dtype=np.int64),
+        controlled=np.asarray(raw[own[7]], dtype=np.int64),
         sticky=sticky,
         score_own=int(score[side]),
         score_opp=int(score[1 - side]),
