@@ -13,6 +13,7 @@ import sys
 
 # subcommand -> module
 _COMMANDS: dict[str, str] = {
+    "demo": "lcmsp.commands.demo",
     "compare": "lcmsp.commands.compare",
     "evaluate": "lcmsp.commands.evaluate",
     "match": "lcmsp.commands.match",
