@@ -75,3 +75,12 @@ def test_bad_input_is_a_clear_error(monkeypatch, capsys, tmp_path):
     assert code == 2 and "no trained policy at" in err and "--checkpoint random" in err
     code, _, err = run_demo(monkeypatch, capsys, "--episodes", "0", "--out", str(tmp_path))
     assert code == 2 and "episodes must be at least 1" in err
+
+
+def test_match_plays_both_teams_with_one_policy(monkeypatch, capsys):
+    monkeypatch.setattr(cli, "_COMMANDS", {"match": cli._COMMANDS["match"]})
+    assert cli.main(["match", "--steps", "20", "--checkpoint", "random", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["policy"] == "random"
+    assert {result["team_0"]["side"], result["team_1"]["side"]} == {"left", "right"}
+    assert result["team_0"]["style"] != result["team_1"]["style"]
