@@ -158,3 +158,22 @@ def test_a_trained_checkpoint_is_evaluated_and_a_mismatched_one_refused(monkeypa
     assert "not grf-two-player" in capsys.readouterr().err
     assert not (tmp_path / "other").exists()
 
+
+
+def test_held_out_selects_the_instructions_talar_never_trained_on() -> None:
+    from baselines.talar.train import TrainConfig
+    from lcmsp.evaluation.studies import StudyConfig, select_instructions
+    from lcmsp.instructions import split
+
+    records = load_instructions("highway")
+    config = TrainConfig()
+    parts = split(records, config.train_fraction, config.val_fraction, config.split_seed)
+    trained = {r.id for r in parts.train + parts.val}
+    held_out = select_instructions(StudyConfig(study="alignment", scenario="highway", translators=("talar",),
+                                               held_out=True))
+    assert {r.id for r in held_out} == {r.id for r in parts.test} and not trained & {r.id for r in held_out}
+    unseen = select_instructions(StudyConfig(study="alignment", scenario="highway", translators=("talar",),
+                                             held_out=True, types=("unseen",)))
+    assert unseen and all(r.type == "unseen" for r in unseen)
+    with pytest.raises(ValueError, match="no train/test split"):
+        select_instructions(StudyConfig(study="alignment", scenario="grf-5v5", translators=("talar",), held_out=True))

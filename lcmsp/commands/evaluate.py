@@ -64,6 +64,8 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
     words.add_argument("--max-instructions", type=int, default=None, metavar="N",
                        help="at most N instructions per type (per tactic in 5v5), a fixed sample")
     words.add_argument("--instructions", metavar="FILE", default=None, help="an instruction JSONL file to use instead")
+    words.add_argument("--held-out", action="store_true",
+                       help="only the test part of the paper's split (seed 0), which the shipped TALAR models never saw")
     words.add_argument("--repeats", type=int, default=1, metavar="R",
                        help="translations per instruction (default 1; with DTP add --no-cache for fresh ones)")
     words.add_argument("--llm", action="append", default=[], metavar="SPEC",
@@ -158,7 +160,8 @@ def study_config(study: str, translators: list[str], args: argparse.Namespace):
     labels, options = translator_setup(translators, args)
     return StudyConfig(
         study=study, scenario=args.scenario, translators=labels, translator_options=options, types=args.types,
-        max_instructions=args.max_instructions, instructions_path=args.instructions, repeats=args.repeats,
+        max_instructions=args.max_instructions, instructions_path=args.instructions, held_out=args.held_out,
+        repeats=args.repeats,
         episodes=args.episodes, seeds=args.seeds, params=getattr(args, "params", None),
         step=getattr(args, "step", 0.05),
         run=RunConfig(policy=args.policy, max_steps=args.max_steps, deterministic=args.deterministic,

@@ -33,7 +33,7 @@ from lcmsp.evaluation.alignment import TranslationRecord, translate_instructions
 from lcmsp.evaluation.episodes import EpisodeJob, EpisodeRunner, RunConfig, episode_seed
 from lcmsp.evaluation.report import Results, save_results, write_report
 from lcmsp.evaluation.workers import run_jobs
-from lcmsp.instructions import ABSTRACT, LOW_LEVEL_SCENARIOS, Instruction, load_instructions
+from lcmsp.instructions import ABSTRACT, LOW_LEVEL_SCENARIOS, Instruction, load_instructions, split
 
 TRANSLATION_STUDIES = ("alignment", "execution")
 STYLE_STUDIES = ("indicators", "combinations", "extremes", "sweep")
@@ -58,6 +58,9 @@ class StudyConfig:
     """At most this many instructions per type (per tactic in 5v5): a fixed sample, seed 0, in dataset order."""
     instructions_path: str | None = None
     """Another instruction file in the dataset format."""
+    held_out: bool = False
+    """Only the test part of the paper's split (D.3; seed 0, 80% of each type to training): the
+    instructions the shipped TALAR models never saw. Applied before ``max_instructions``."""
     repeats: int = 1
     """Translations of each instruction (Figure 12 uses 10, with the cache off)."""
     episodes: int = 1
@@ -130,6 +133,11 @@ def select_instructions(config: StudyConfig) -> list[Instruction]:
             raise ValueError(f"5v5 instructions are all of type {ABSTRACT!r} (tactics); drop --types")
         types = None
     records = load_instructions(config.scenario, types=types, path=config.instructions_path)
+    if config.held_out:
+        if config.scenario == "grf-5v5":
+            raise ValueError("5v5 tactic instructions have no train/test split; drop --held-out")
+        records = split(load_instructions(config.scenario, path=config.instructions_path)).test
+        records = [r for r in records if types is None or r.type in types]
     if not records:
         raise ValueError(f"no {config.scenario} instructions of type(s) {', '.join(types or [])}")
     if config.max_instructions is None:
