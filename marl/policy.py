@@ -42,10 +42,21 @@ class RandomPolicy:
         return actions
 
 
-def load_policy(source: str, scenario: str, seed: int | None = None) -> Policy:
-    """``"random"``, or the path of a checkpoint written by ``lcmsp train``."""
+def load_policy(source: str, scenario: str, seed: int | None = None, torch_threads: int | None = 1) -> Policy:
+    """``"random"``, or the path of a checkpoint written by ``lcmsp train``.
+
+    A trained policy acts for a handful of agents at a time, which one thread
+    does fastest: with more, torch's threads contend with the envs and other
+    processes, and a forward pass on a busy 2-core machine took 10 times
+    longer. So loading one sets ``torch.set_num_threads(torch_threads)`` for
+    the process; pass None to leave torch's setting alone.
+    """
     if source == "random":
         return RandomPolicy(scenario, seed)
     from marl.checkpoint import load_inference_policy
 
+    if torch_threads is not None:
+        import torch
+
+        torch.set_num_threads(torch_threads)
     return load_inference_policy(source, scenario)
