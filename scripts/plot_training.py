@@ -1,4 +1,9 @@
-"""Plot a run's training curves (episode return, return per reward term) from its progress.jsonl.
+"""Plot a run's training curves (episode return, return per reward term, style response) from its progress.jsonl.
+
+The third panel shows, per style parameter, the indicator's mean in episodes
+with the parameter high minus those with it low (``style_metrics``), as a
+rolling mean over ``--window`` updates: it leaves 0 when the policy starts to
+follow that style.
 
     .venv/bin/python scripts/plot_training.py checkpoints/highway   # writes checkpoints/highway/training_curve.png
 """
@@ -10,10 +15,20 @@ import json
 from pathlib import Path
 
 
+def _rolling(values: list, window: int) -> list:
+    """Mean of the last ``window`` values that are not None, at every point."""
+    out = []
+    for end in range(1, len(values) + 1):
+        recent = [v for v in values[max(0, end - window):end] if v is not None]
+        out.append(sum(recent) / len(recent) if recent else None)
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run_dir", type=Path)
     parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument("--window", type=int, default=20, help="updates in the style panel's rolling mean")
     args = parser.parse_args()
     import matplotlib
 
@@ -25,14 +40,21 @@ def main() -> None:
         raise SystemExit(f"no progress.jsonl in {args.run_dir}")
     records = [json.loads(line) for line in progress.read_text().splitlines() if line.strip()]
     steps = [r["env_steps"] for r in records]
-    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4))
+    fig, (left, right, styles) = plt.subplots(1, 3, figsize=(16, 4))
     left.plot(steps, [r["mean_return"] for r in records])
     left.set(title="mean episode return", xlabel="env steps")
     terms = sorted({name for r in records for name in r["term_returns"]})
     for name in terms:
-        right.plot(steps, [r["term_returns"].get(name) for r in records], label=name)
-    right.set(title="return per reward term", xlabel="env steps")
+        right.plot(steps, _rolling([r["term_returns"].get(name) for r in records], args.window), label=name)
+    right.set(title=f"return per reward term ({args.window}-update mean)", xlabel="env steps")
     right.legend(fontsize=7)
+    for name in sorted({key for r in records for key in r.get("style_metrics", {})}):
+        smoothed = _rolling([r.get("style_metrics", {}).get(name) for r in records], args.window)
+        metric, param = name.split("|")
+        styles.plot(steps, smoothed, label=f"{param.removesuffix('_high_minus_low')} ({metric})")
+    styles.axhline(0.0, color="grey", linewidth=0.8)
+    styles.set(title=f"style response, high minus low ({args.window}-update mean)", xlabel="env steps")
+    styles.legend(fontsize=7)
     fig.tight_layout()
     out = args.out or args.run_dir / "training_curve.png"
     fig.savefig(out, dpi=100)
