@@ -210,15 +210,15 @@ class FeatureEncoder:
         out = np.zeros((k, self._dim), dtype=np.float32)
         me = view.own_pos[c]
         ball2 = view.ball[:2]
-        ball_dist = np.sqrt(((np.concatenate((view.own_pos, view.opp_pos)) - ball2) ** 2).sum(-1))
+        positions = np.concatenate((view.own_pos, view.opp_pos))  # own players first
+        ball_dist = np.sqrt(((positions - ball2) ** 2).sum(-1))
         own_ball_dist = ball_dist[:n_own]
         my_ball_dist = own_ball_dist[c]
         owns = (view.owner == OWNER_OWN) & (view.owner_player == c)
         out[:, self._common] = self._common_values(view, ball_dist[n_own:])
 
         # Own and opposing players in one pass: (k, n + m, 9), own first.
-        blocks = self._players(np.concatenate((view.own_pos, view.opp_pos)),
-                               np.concatenate((view.own_dir, view.opp_dir)),
+        blocks = self._players(positions, np.concatenate((view.own_dir, view.opp_dir)),
                                np.concatenate((view.own_tired, view.opp_tired)), me)
         mine = blocks[rows, c]  # the agent's own block: position, displacement, speed, tiredness
 
