@@ -140,3 +140,31 @@ def test_5v5_self_play_uses_snapshots_and_the_builtin_ai_and_survives_eviction(t
     assert "snapshot_000002" in opponents
     assert any(name.startswith("builtin") for name in opponents)
     assert all(h.agent_steps > 0 for h in trainer.history)
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+def test_a_background_run_stops_on_a_signal_with_a_checkpoint(tmp_path, signum):
+    """`kill` (or `kill -INT`, which a shell's background jobs would otherwise ignore) saves and stops."""
+    import json
+    import subprocess
+    import sys
+    import time
+
+    run_dir = tmp_path / "run"
+    command = [sys.executable, "-m", "lcmsp.cli", "train", "--scenario", "grf-single-player", "--run-dir", str(run_dir),
+               "--updates", "1000", "--no-progress", "--rollout.num_workers", "0",
+               *[f"--{key}={value}" for key, value in SMALL.items()]]
+    # Started the way a shell starts `cmd &`: SIGINT ignored in the child.
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    progress = run_dir / "progress.jsonl"
+    deadline = time.monotonic() + 120
+    while not (progress.exists() and progress.read_text().count("\n") >= 1):
+        assert process.poll() is None and time.monotonic() < deadline, process.stdout.read() if process.poll() else "slow"
+        time.sleep(0.2)
+    process.send_signal(signum)
+    output, _ = process.communicate(timeout=60)
+    assert process.returncode == 130, output
+    assert "checkpoint of update" in output
+    saved = torch.load(run_dir / "checkpoint.pt", weights_only=False)
+    assert saved["update"] >= 1 and saved["update"] == json.loads(progress.read_text().splitlines()[-1])["update"]

@@ -49,6 +49,22 @@ def _field_doc(cls, name: str) -> str:
     return ""
 
 
+def _stop_cleanly_on_signals() -> None:
+    """SIGINT and SIGTERM both save a checkpoint and stop.
+
+    A shell starts background jobs with SIGINT ignored, so ``kill -INT`` on a
+    run started with ``&`` or nohup would do nothing; and SIGTERM (``kill``,
+    a scheduler's time-out) would otherwise stop the run without saving.
+    """
+    import signal
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, interrupt)
+
+
 def run(args: argparse.Namespace) -> int:
     from marl.trainer import Trainer
 
@@ -56,6 +72,7 @@ def run(args: argparse.Namespace) -> int:
     config = TrainConfig.for_scenario(args.scenario, **overrides)
     run_dir = args.run_dir or f"runs/{args.scenario}-seed{config.seed}"
     trainer = Trainer(config, run_dir, resume=args.resume)
+    _stop_cleanly_on_signals()
     try:
         history = trainer.run(progress=not args.no_progress)
     except KeyboardInterrupt:
