@@ -18,6 +18,9 @@ for scenario in "${@:-highway grf-single-player grf-two-player grf-5v5}"; do
           evaluate indicators --scenario "$s" --policy "$policy" --episodes 6 --seeds 0,1 --out "$OUT/$s-indicators"
         fi
         evaluate combinations --scenario "$s" --policy "$policy" --episodes 3 --seeds 0,1 --out "$OUT/$s-combinations"
+        if [ "$s" != highway ]; then  # chance level, for comparison
+          evaluate combinations --scenario "$s" --policy random --episodes 3 --seeds 0,1 --out "$OUT/$s-combinations-random"
+        fi
         evaluate alignment --translator talar --held-out --scenario "$s" --out "$OUT/$s-alignment-talar"
         evaluate execution --translator talar --held-out --scenario "$s" --policy "$policy" --episodes 2 --seeds 0,1 \
           --out "$OUT/$s-execution-talar"
