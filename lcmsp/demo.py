@@ -30,11 +30,12 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ("grf-single-player", "grf-two-player", "highway")
 DEFAULT_SCENARIO = "grf-single-player"
 
-# Dataset instructions the demo plays when none are given: one per kind of target,
-# chosen before the shipped policies were evaluated.
+# Dataset instructions the demo plays when none are given. They show styles the shipped
+# policy follows (move type, the wings and centre; hold ball, formation) and, last, one it
+# does not (the back third; pressing), as measured in docs/results.md.
 DEFAULT_INSTRUCTIONS: dict[str, tuple[str, ...]] = {
-    "grf-single-player": ("normal-034", "normal-007", "normal-037", "normal-052"),
-    "grf-two-player": ("normal-007", "normal-019", "normal-025", "normal-022"),
+    "grf-single-player": ("normal-031", "normal-016", "normal-028", "normal-034"),
+    "grf-two-player": ("normal-025", "normal-010", "normal-043", "normal-019"),
     "highway": ("normal-004", "normal-007", "normal-010"),
 }
 

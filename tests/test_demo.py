@@ -29,7 +29,7 @@ def test_offline_demo_runs_the_shipped_policy_and_judges_each_instruction(monkey
     assert "Style table" in out and "area_x" in out and "move_type" in out
     assert out.count("criteria:") == 4
     result = json.loads((tmp_path / "demo.json").read_text())
-    assert [item["instruction"] for item in result["instructions"]][0] == "Drop back into our defensive third."
+    assert [item["instruction"] for item in result["instructions"]][0] == "Dribble down the left wing."
     for item in result["instructions"]:
         assert item["labelled"] and item["translator"] == "talar"
         (episode,) = item["episodes"]
