@@ -41,8 +41,9 @@ def main() -> None:
     records = [json.loads(line) for line in progress.read_text().splitlines() if line.strip()]
     steps = [r["env_steps"] for r in records]
     fig, (left, right, styles) = plt.subplots(1, 3, figsize=(16, 4))
-    left.plot(steps, [r["mean_return"] for r in records])
-    left.set(title="mean episode return", xlabel="env steps")
+    finished = [(step, r["mean_return"]) for step, r in zip(steps, records) if r["mean_return"] is not None]
+    left.plot([x for x, _ in finished], [y for _, y in finished], marker="." if len(finished) < 200 else None)
+    left.set(title="mean episode return (updates that finished episodes)", xlabel="env steps")
     terms = sorted({name for r in records for name in r["term_returns"]})
     for name in terms:
         right.plot(steps, _rolling([r["term_returns"].get(name) for r in records], args.window), label=name)
