@@ -47,9 +47,9 @@ def load_policy(source: str, scenario: str, seed: int | None = None, torch_threa
 
     A trained policy acts for a handful of agents at a time, which one thread
     does fastest: with more, torch's threads contend with the envs and other
-    processes, and a forward pass on a busy 2-core machine took 10 times
-    longer. So loading one sets ``torch.set_num_threads(torch_threads)`` for
-    the process; pass None to leave torch's setting alone.
+    processes (on a busy 2-core machine a 100-step highway episode took 3.7 s
+    instead of 1.2 s). So loading one sets ``torch.set_num_threads(torch_threads)``
+    for the process; pass None to leave torch's setting alone.
     """
     if source == "random":
         return RandomPolicy(scenario, seed)
