@@ -96,9 +96,10 @@ def target_from_style(spec: StyleSpec, style: np.ndarray) -> dict[str, float]:
 
 
 def resolve_instructions(scenario: str, given: Sequence[str]) -> list[tuple[str, Any]]:
-    """``(text, dataset Instruction or None)`` for each instruction; a dataset id (``normal-034``) or dataset text gets its label.
+    """``(text, dataset Instruction or None)`` for each instruction.
 
-    Without instructions, the scenario's :data:`DEFAULT_INSTRUCTIONS` are used.
+    A dataset id (``normal-034``) or a dataset instruction's text brings its
+    label. Without instructions, the scenario's :data:`DEFAULT_INSTRUCTIONS` are used.
     """
     from lcmsp.instructions import load_instructions, normalise_text
 
@@ -131,7 +132,8 @@ def run_demo(
 ) -> list[DemoInstruction]:
     """Translate, play and judge each instruction; replays go to ``out_dir/replays`` (None: no replays)."""
     if scenario not in SCENARIOS:
-        raise ValueError(f"the demo runs {', '.join(SCENARIOS)}, not {scenario!r} (5v5 tactics have no success criteria)")
+        raise ValueError(f"the demo runs {', '.join(SCENARIOS)}, not {scenario!r} "
+                         "(5v5 tactics have no success criteria)")
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")
     spec = get_spec(scenario)
@@ -184,7 +186,8 @@ def degree_cells(spec: StyleSpec, translation: Translation) -> dict[str, str]:
         cells[param.name] = f"{translation.style[spec.index(param.name)]:.1f}"
     for group in spec.groups:
         choice = translation.degrees.get(group.name, NO_PREFERENCE)
-        on = [label for name, label in zip(group.options, group.option_labels) if translation.style[spec.index(name)] >= 0.5]
+        on = [label for name, label in zip(group.options, group.option_labels)
+              if translation.style[spec.index(name)] >= 0.5]
         cells[group.name] = ", ".join(on) if on else ("-" if choice == NO_PREFERENCE else "?")
     return cells
 

@@ -18,12 +18,15 @@ HELP = "translate a few instructions, play the shipped policy under each and jud
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("instructions", nargs="*", metavar="INSTRUCTION",
                         help="instructions, or dataset ids such as normal-034 (default: a few from the dataset)")
-    parser.add_argument("--scenario", default="grf-single-player", choices=["grf-single-player", "grf-two-player", "highway"])
+    parser.add_argument("--scenario", default="grf-single-player",
+                        choices=["grf-single-player", "grf-two-player", "highway"])
     parser.add_argument("--checkpoint", default=None,
-                        help="policy.pt or run folder (default: the shipped checkpoints/SCENARIO/policy.pt); 'random' for a random policy")
+                        help="policy.pt or run folder (default: the shipped checkpoints/SCENARIO/policy.pt); "
+                        "'random' for a random policy")
     parser.add_argument("--translator", default=None, choices=["talar", "dtp"],
                         help="default: dtp when an LLM is configured, talar otherwise")
-    parser.add_argument("--llm", default=None, metavar="SPEC", help="LLM for DTP (default: $LCMSP_LLM; see docs/dtp.md)")
+    parser.add_argument("--llm", default=None, metavar="SPEC",
+                        help="LLM for DTP (default: $LCMSP_LLM; see docs/dtp.md)")
     parser.add_argument("--episodes", type=int, default=2, help="episodes per instruction (default 2)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--max-steps", type=int, default=None, help="cut each episode after this many steps")

@@ -1,6 +1,7 @@
 """`lcmsp match`: a short 5v5 match between two teams under different random styles.
 
-Both teams are played by one policy (the shipped 5v5 starter policy when there is one), each under its own style.
+Both teams are played by one policy (the shipped 5v5 starter policy when there is one),
+each under its own style.
 """
 
 from __future__ import annotations
@@ -14,8 +15,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--steps", type=int, default=600, help="steps to play (the full match is 3000; 10 steps = 1 s)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the styles, sides and engine")
     parser.add_argument("--checkpoint", default=None,
-                        help="the policy playing both teams (default: the shipped checkpoints/grf-5v5/policy.pt if present, "
-                        "else random); 'random' picks uniformly among legal actions")
+                        help="the policy playing both teams (default: the shipped checkpoints/grf-5v5/policy.pt "
+                        "if present, else random); 'random' picks uniformly among legal actions")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
