@@ -9,29 +9,28 @@ OUT="${OUT:-reports/shipped}"
 WORKERS="${WORKERS:-2}"
 evaluate() { .venv/bin/lcmsp evaluate "$@" --workers "$WORKERS" --no-progress --overwrite; }
 
-for scenario in "${@:-highway grf-single-player grf-two-player grf-5v5}"; do
-  for s in $scenario; do
-    policy="checkpoints/$s"
-    case "$s" in
-      highway|grf-single-player|grf-two-player)
-        if [ "$s" = highway ]; then
-          evaluate indicators --scenario "$s" --policy "$policy" --episodes 6 --seeds 0,1 --out "$OUT/$s-indicators"
-        fi
-        evaluate combinations --scenario "$s" --policy "$policy" --episodes 3 --seeds 0,1 --out "$OUT/$s-combinations"
-        if [ "$s" != highway ]; then  # chance level, for comparison
-          evaluate combinations --scenario "$s" --policy random --episodes 3 --seeds 0,1 --out "$OUT/$s-combinations-random"
-        fi
-        evaluate alignment --translator talar --held-out --scenario "$s" --out "$OUT/$s-alignment-talar"
-        evaluate execution --translator talar --held-out --scenario "$s" --policy "$policy" --episodes 2 --seeds 0,1 \
-          --out "$OUT/$s-execution-talar"
-        ;;
-      grf-5v5)
-        for difficulty in 0.05 1.0; do
-          evaluate extremes --scenario "$s" --policy "$policy" --episodes 1 --seeds 0 \
-            --opponent-difficulty "$difficulty" --out "$OUT/$s-extremes-$difficulty"
-        done
-        ;;
-      *) echo "unknown scenario $s" >&2; exit 2 ;;
-    esac
-  done
+[ $# -gt 0 ] || set -- highway grf-single-player grf-two-player grf-5v5
+for s in "$@"; do
+  policy="checkpoints/$s"
+  case "$s" in
+    highway|grf-single-player|grf-two-player)
+      if [ "$s" = highway ]; then
+        evaluate indicators --scenario "$s" --policy "$policy" --episodes 6 --seeds 0,1 --out "$OUT/$s-indicators"
+      fi
+      evaluate combinations --scenario "$s" --policy "$policy" --episodes 3 --seeds 0,1 --out "$OUT/$s-combinations"
+      if [ "$s" != highway ]; then  # chance level, for comparison
+        evaluate combinations --scenario "$s" --policy random --episodes 3 --seeds 0,1 --out "$OUT/$s-combinations-random"
+      fi
+      evaluate alignment --translator talar --held-out --scenario "$s" --out "$OUT/$s-alignment-talar"
+      evaluate execution --translator talar --held-out --scenario "$s" --policy "$policy" --episodes 2 --seeds 0,1 \
+        --out "$OUT/$s-execution-talar"
+      ;;
+    grf-5v5)
+      for difficulty in 0.05 1.0; do
+        evaluate extremes --scenario "$s" --policy "$policy" --episodes 1 --seeds 0 \
+          --opponent-difficulty "$difficulty" --out "$OUT/$s-extremes-$difficulty"
+      done
+      ;;
+    *) echo "unknown scenario $s" >&2; exit 2 ;;
+  esac
 done

@@ -58,6 +58,12 @@ _FLIP2 = np.array([-1.0, -1.0])
 _FLIP3 = np.array([-1.0, -1.0, 1.0])
 
 
+def _player_arrays(raw: RawObservation, keys: tuple[str, ...]) -> tuple[np.ndarray, ...]:
+    """One team's tiredness, active flags, yellow cards and roles, in the dtypes a view holds."""
+    return (np.asarray(raw[keys[2]], dtype=np.float64), np.asarray(raw[keys[3]], dtype=bool),
+            np.asarray(raw[keys[4]], dtype=np.float64), np.asarray(raw[keys[5]], dtype=np.int64))
+
+
 def team_view(raw: RawObservation, side: int) -> TeamView:
     """The view of the team on ``side`` (0 = left, 1 = right).
 
@@ -78,19 +84,13 @@ def team_view(raw: RawObservation, side: int) -> TeamView:
         own_pos, own_dir, opp_pos, opp_dir = own_pos * _FLIP2, own_dir * _FLIP2, opp_pos * _FLIP2, opp_dir * _FLIP2
         ball, ball_dir = ball * _FLIP3, ball_dir * _FLIP3
     score = raw["score"]
+    own_tired, own_active, own_yellow, own_roles = _player_arrays(raw, own)
+    opp_tired, opp_active, opp_yellow, opp_roles = _player_arrays(raw, opp)
     return TeamView(
-        own_pos=own_pos,
-        own_dir=own_dir,
-        own_tired=np.asarray(raw[own[2]], dtype=np.float64),
-        own_active=np.asarray(raw[own[3]], dtype=bool),
-        own_yellow=np.asarray(raw[own[4]], dtype=np.float64),
-        own_roles=np.asarray(raw[own[5]], dtype=np.int64),
-        opp_pos=opp_pos,
-        opp_dir=opp_dir,
-        opp_tired=np.asarray(raw[opp[2]], dtype=np.float64),
-        opp_active=np.asarray(raw[opp[3]], dtype=bool),
-        opp_yellow=np.asarray(raw[opp[4]], dtype=np.float64),
-        opp_roles=np.asarray(raw[opp[5]], dtype=np.int64),
+        own_pos=own_pos, own_dir=own_dir, own_tired=own_tired, own_active=own_active, own_yellow=own_yellow,
+        own_roles=own_roles,
+        opp_pos=opp_pos, opp_dir=opp_dir, opp_tired=opp_tired, opp_active=opp_active, opp_yellow=opp_yellow,
+        opp_roles=opp_roles,
         ball=ball,
         ball_dir=ball_dir,
         ball_rot=np.asarray(raw["ball_rotation"], dtype=np.float64),

@@ -48,24 +48,29 @@ def run(args: argparse.Namespace) -> int:
     translator = make_translator(name, scenario=args.scenario, **options)
     spec = get_spec(args.scenario)
     checkpoint = args.checkpoint if args.checkpoint is not None else demo.default_checkpoint(args.scenario)
-    say = (lambda *a, **k: None) if args.json else print
-    say(f"LCMSP demo: {args.scenario}, policy {checkpoint}, translator {name}"
-        + (" (LLM)" if name == "dtp" else " (offline)"))
+    if not args.json:
+        print(f"LCMSP demo: {args.scenario}, policy {checkpoint}, translator {name}"
+              + (" (LLM)" if name == "dtp" else " (offline)"))
 
     def on_episode(item, record) -> None:
+        if record.job.episode == 0:  # the instruction's first episode: show what it was translated to
+            cells = demo.degree_cells(spec, item.translation)
+            print(f"\n\"{item.text}\"")
+            print("  style: " + ", ".join(f"{k}={v}" for k, v in cells.items())
+                  + ("" if item.labelled else "  (free text: judged against its translation)"))
         verdicts = demo.judge(args.scenario, item.target, record.stats)
         success = demo.succeeded(args.scenario, item.target, record.stats)
         metrics = demo.shown_metrics(args.scenario, item, record)
-        say(f"  episode {record.job.episode + 1}: {record.steps} steps"
-            + (f", plays {record.side}" if record.side else "") + "; "
-            + ", ".join(f"{k}={v:.2f}" for k, v in metrics.items()))
-        say("    criteria: " + ", ".join(f"{k} {'met' if v else 'not met'}" for k, v in verdicts.items())
-            + f" -> {'SUCCESS' if success else 'failure'}")
+        print(f"  episode {record.job.episode + 1}: {record.steps} steps"
+              + (f", plays {record.side}" if record.side else "") + "; "
+              + ", ".join(f"{k}={v:.2f}" for k, v in metrics.items()))
+        print("    criteria: " + ", ".join(f"{k} {'met' if v else 'not met'}" for k, v in verdicts.items())
+              + f" -> {'SUCCESS' if success else 'failure'}")
 
     items = demo.run_demo(args.scenario, translator, args.instructions, checkpoint=checkpoint,
                           episodes=args.episodes, seed=args.seed, max_steps=args.max_steps,
                           out_dir=None if args.no_replay else args.out,
-                          on_episode=None if args.json else _announcing(say, on_episode, spec))
+                          on_episode=None if args.json else on_episode)
     result = demo.summary(args.scenario, items)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -74,32 +79,15 @@ def run(args: argparse.Namespace) -> int:
         json.dump(result, sys.stdout, indent=2)
         print()
         return 0
-    say("\nStyle table (Float degrees as 0-1, option groups by the option chosen, - for no preference)")
-    say(demo.style_table(spec, items))
-    say("\nSummary")
+    print("\nStyle table (Float degrees as 0-1, option groups by the option chosen, - for no preference)")
+    print(demo.style_table(spec, items))
+    print("\nSummary")
     for number, item in enumerate(items, start=1):
         successes = item.successes(args.scenario)
         match = item.translation_matches_label()
         note = "" if match is None else ("; translation = label" if match else "; translation differs from the label")
-        say(f"  [{number}] {sum(successes)}/{len(successes)} episodes met {', '.join(item.target)}{note}"
-            + (f"; replay {item.replay}" if item.replay else ""))
-    say(f"\nsummary written to {out / 'demo.json'}")
+        print(f"  [{number}] {sum(successes)}/{len(successes)} episodes met {', '.join(item.target)}{note}"
+              + (f"; replay {item.replay}" if item.replay else ""))
+    print(f"\nsummary written to {out / 'demo.json'}")
     return 0
 
-
-def _announcing(say, on_episode, spec):
-    """Print each instruction's translation before its first episode."""
-    from lcmsp.demo import degree_cells
-
-    announced = set()
-
-    def hook(item, record) -> None:
-        if id(item) not in announced:
-            announced.add(id(item))
-            cells = degree_cells(spec, item.translation)
-            say(f"\n\"{item.text}\"")
-            say("  style: " + ", ".join(f"{k}={v}" for k, v in cells.items())
-                + ("" if item.labelled else "  (free text: judged against its translation)"))
-        on_episode(item, record)
-
-    return hook

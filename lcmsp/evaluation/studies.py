@@ -132,12 +132,14 @@ def select_instructions(config: StudyConfig) -> list[Instruction]:
         if types and set(types) != {ABSTRACT}:
             raise ValueError(f"5v5 instructions are all of type {ABSTRACT!r} (tactics); drop --types")
         types = None
-    records = load_instructions(config.scenario, types=types, path=config.instructions_path)
     if config.held_out:
         if config.scenario == "grf-5v5":
             raise ValueError("5v5 tactic instructions have no train/test split; drop --held-out")
-        records = split(load_instructions(config.scenario, path=config.instructions_path)).test
-        records = [r for r in records if types is None or r.type in types]
+        # The split is of the whole dataset (as TALAR was trained); the types are chosen from its test part.
+        held_out = split(load_instructions(config.scenario, path=config.instructions_path)).test
+        records = [r for r in held_out if types is None or r.type in types]
+    else:
+        records = load_instructions(config.scenario, types=types, path=config.instructions_path)
     if not records:
         raise ValueError(f"no {config.scenario} instructions of type(s) {', '.join(types or [])}")
     if config.max_instructions is None:
