@@ -192,7 +192,7 @@ class StyleGenerator:
     probability 0.5.
     """
 
-    def __init__(self, spec: StyleSpec, seed: int | None = None) -> None:
+    def __init__(self, spec: StyleSpec, seed: int | np.random.Generator | None = None) -> None:
         self.spec = spec
         self._rng = np.random.default_rng(seed)
         self._float_idx = np.array([spec.index(p.name) for p in spec.float_params], dtype=np.int64)
@@ -216,6 +216,13 @@ class StyleGenerator:
                     style[options[choice]] = 1.0
             else:
                 style[options] = (self._rng.random(len(options)) < 0.5).astype(np.float32)
+        return style
+
+    def sample_eval_like(self) -> np.ndarray:
+        """A style as evaluation asks for them: every Float at 0, 0.5 or 1, each exclusive group with one
+        option on or none (uniformly), each option of a non-exclusive group on with probability 0.5."""
+        style = self.sample()
+        style[self._float_idx] = self._rng.integers(0, 3, len(self._float_idx)) / 2.0
         return style
 
 

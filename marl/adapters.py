@@ -46,6 +46,7 @@ class EpisodeSummary:
 class StepResult:
     arrays: SlotArrays
     rewards: np.ndarray  # (n,)
+    term_rewards: np.ndarray  # (n, len(term_names)): the reward terms of each slot; their sum is ``rewards``
     done: bool
     truncated: bool  # the episode was cut, not ended: bootstrap from ``final``
     final: SlotArrays | None  # the last observation of a cut episode
@@ -53,7 +54,7 @@ class StepResult:
 
 
 class HighwayAdapter:
-    """``lcmsp/HighwayStyle-v0``: one slot; the style is the observation's tail."""
+    """``lcmsp/HighwayStyle-v<version>``: one slot; the style is the observation's tail."""
 
     n_slots = 1
     n_ids = 1
@@ -61,10 +62,11 @@ class HighwayAdapter:
     state_dim = None
     teams = ("ego",)
 
-    def __init__(self, **env_kwargs) -> None:
-        from envs.highway import HighwayStyleEnv
+    def __init__(self, env_version: int = 0, **env_kwargs) -> None:
+        from envs.versions import make_highway_env
 
-        self.env = HighwayStyleEnv(**env_kwargs)
+        self.env = make_highway_env(env_version, **env_kwargs)
+        self.term_names = tuple(self.env.reward_term_names)
         self.spec = get_spec("highway")
         self.style_dim = self.spec.dim
         self.obs_dim = int(self.env.observation_space.shape[0]) - self.style_dim
@@ -77,8 +79,10 @@ class HighwayAdapter:
         return SlotArrays(obs=observation[None, :self.obs_dim], style=observation[None, self.obs_dim:],
                           mask=np.ones((1, HIGHWAY_ACTIONS), dtype=bool), state=None, live=np.ones(1, dtype=bool))
 
-    def reset(self, seed: int, mode: str = "agents") -> SlotArrays:
-        observation, _ = self.env.reset(seed=seed)
+    def reset(self, seed: int, mode: str = "agents", styles: dict[str, np.ndarray] | None = None) -> SlotArrays:
+        """``styles``: ``{"ego": vector}`` to fix the episode's style; None lets the env draw one."""
+        options = {"style": styles["ego"]} if styles else None
+        observation, _ = self.env.reset(seed=seed, options=options)
         self._terms = {}
         self._steps = 0
         return self._arrays(observation)
@@ -94,7 +98,8 @@ class HighwayAdapter:
         if done:
             summary = EpisodeSummary(mode="agents", steps=self._steps, style={"ego": self.env.style},
                                      term_returns={"ego": dict(self._terms)}, metrics={"ego": info["episode_metrics"]})
-        return StepResult(arrays, np.array([reward], dtype=np.float32), done, bool(truncated and not terminated),
+        terms = np.array([[info["reward_terms"][name] for name in self.term_names]], dtype=np.float32)
+        return StepResult(arrays, np.array([reward], dtype=np.float32), terms, done, bool(truncated and not terminated),
                           arrays if truncated and not terminated else None, summary)
 
     def set_style(self, slot_team: str, style) -> None:
@@ -104,22 +109,18 @@ class HighwayAdapter:
         self.env.close()
 
 
-_FOOTBALL_MODULES = {
-    "grf-single-player": "envs.football.grf_single_player_v0",
-    "grf-two-player": "envs.football.grf_two_player_v0",
-    "grf-5v5": "envs.football.grf_5v5_v0",
-}
-
-
 class FootballAdapter:
     """A football PettingZoo env as slots; in 5v5 slots 0-3 are team_0 and 4-7 team_1."""
 
     n_actions = 19
 
-    def __init__(self, scenario: str, **env_kwargs) -> None:
+    def __init__(self, scenario: str, env_version: int = 0, **env_kwargs) -> None:
         import importlib
 
-        self._module = importlib.import_module(_FOOTBALL_MODULES[scenario])
+        from envs.versions import football_module_name
+
+        self._module = importlib.import_module(football_module_name(scenario, env_version))
+        self.term_names = tuple(term.name for term in self._module.SCENARIO.reward_terms)
         self._env_kwargs = env_kwargs
         self.scenario = scenario
         self.spec = get_spec(scenario)
@@ -161,8 +162,12 @@ class FootballAdapter:
                 live[index] = True
         return SlotArrays(obs, style, mask, state, live)
 
-    def reset(self, seed: int, mode: str = "agents") -> SlotArrays:
-        """``mode``: ``"agents"`` or ``"builtin:<difficulty>"`` (5v5: team_1 on the built-in AI)."""
+    def reset(self, seed: int, mode: str = "agents", styles: dict[str, np.ndarray] | None = None) -> SlotArrays:
+        """``mode``: ``"agents"`` or ``"builtin:<difficulty>"`` (5v5: team_1 on the built-in AI).
+
+        ``styles``: team -> style vector for the episode (teams the env does not
+        have are ignored); None lets the env draw them.
+        """
         options = {}
         if mode.startswith("builtin"):
             self.env = self._env_for("builtin")
@@ -171,6 +176,8 @@ class FootballAdapter:
         else:
             self.env = self._env_for("agents")
         self._mode = mode
+        if styles:
+            options["styles"] = {team: style for team, style in styles.items() if team in self.env.teams}
         self._obs, _ = self.env.reset(seed=seed, options=options)
         self._terms = {team: {} for team in self.env.teams}
         self._steps = 0
@@ -181,6 +188,11 @@ class FootballAdapter:
         self._obs, rewards, terminations, truncations, infos = self.env.step(live)
         self._steps += 1
         reward_array = np.array([rewards.get(agent, 0.0) for agent in self.slots], dtype=np.float32)
+        term_array = np.zeros((self.n_slots, len(self.term_names)), dtype=np.float32)
+        for index, agent in enumerate(self.slots):
+            if agent in infos:
+                terms = infos[agent]["reward_terms"]
+                term_array[index] = [terms[name] for name in self.term_names]
         players = self._module.SCENARIO.outfield_per_team
         for agent, info in infos.items():
             sums = self._terms[info["team"]]
@@ -198,8 +210,8 @@ class FootballAdapter:
             )
             self._obs = {}
         truncated = done and any(truncations.values()) and not any(terminations.values())
-        return StepResult(self._arrays(self._obs) if not done else self._empty(), reward_array, done, truncated,
-                          None, summary)
+        return StepResult(self._arrays(self._obs) if not done else self._empty(), reward_array, term_array, done,
+                          truncated, None, summary)
 
     def _empty(self) -> SlotArrays:
         return self._arrays({})
@@ -209,10 +221,11 @@ class FootballAdapter:
             env.close()
 
 
-def make_adapter(scenario: str, **env_kwargs):
-    """The adapter of a scenario by its CLI name."""
+def make_adapter(scenario: str, env_version: int = 0, **env_kwargs):
+    """The adapter of a scenario by its CLI name, on version ``env_version`` of its env."""
+    from envs.versions import check_version
+
+    check_version(scenario, env_version)
     if scenario == "highway":
-        return HighwayAdapter(**env_kwargs)
-    if scenario in _FOOTBALL_MODULES:
-        return FootballAdapter(scenario, **env_kwargs)
-    raise ValueError(f"unknown scenario {scenario!r}; choose one of highway, {', '.join(_FOOTBALL_MODULES)}")
+        return HighwayAdapter(env_version, **env_kwargs)
+    return FootballAdapter(scenario, env_version, **env_kwargs)

@@ -46,15 +46,20 @@ def atomic_save(obj: Any, path: Path) -> None:
         raise
 
 
-def network_meta(net: StyleActorCritic, scenario: str, network: NetworkConfig, state_dim: int | None) -> dict:
+def network_meta(net: StyleActorCritic, scenario: str, network: NetworkConfig, state_dim: int | None,
+                 env_version: int = 0) -> dict:
+    """What rebuilding and using the network needs; ``value_terms`` is None for a scalar critic."""
     return {"obs_dim": net.obs_dim, "style_dim": net.style_dim, "n_actions": net.n_actions, "n_ids": net.n_ids,
             "state_dim": state_dim, "network": vars(network).copy(), "scenario": scenario,
-            "spec_version": get_spec(scenario).version}
+            "spec_version": get_spec(scenario).version, "env_version": int(env_version),
+            "value_terms": None if net.value_terms is None else list(net.value_terms)}
 
 
 def build_network(meta: Mapping[str, Any]) -> StyleActorCritic:
+    """The network ``meta`` describes; checkpoints written before per-term critics have a scalar one."""
+    terms = meta.get("value_terms")
     return StyleActorCritic(meta["obs_dim"], meta["style_dim"], meta["n_actions"], meta["n_ids"], meta["state_dim"],
-                            NetworkConfig(**meta["network"]))
+                            NetworkConfig(**meta["network"]), None if terms is None else tuple(terms))
 
 
 def save_policy(path: Path, net: StyleActorCritic, meta: dict, extra: dict | None = None) -> None:
@@ -76,9 +81,11 @@ def load_file(path: str | Path) -> dict:
 class InferencePolicy:
     """A trained network acting for the agents of one env (see ``marl.policy.Policy``)."""
 
-    def __init__(self, net: StyleActorCritic, scenario: str, seed: int | None = None) -> None:
+    def __init__(self, net: StyleActorCritic, scenario: str, seed: int | None = None, env_version: int = 0) -> None:
         self.net = net.eval()
         self.scenario = scenario
+        self.env_version = int(env_version)
+        """The version of the scenario's env the policy was trained on (its observations)."""
         self._style_dim = net.style_dim
         self._generator = torch.Generator().manual_seed(0 if seed is None else seed)
 
@@ -116,4 +123,4 @@ def load_inference_policy(path: str | Path, scenario: str | None = None) -> Infe
                          f"but this install has version {get_spec(meta['scenario']).version}; retrain it")
     net = build_network(meta)
     net.load_state_dict(data["weights"] if "weights" in data else data["network"])
-    return InferencePolicy(net, meta["scenario"])
+    return InferencePolicy(net, meta["scenario"], env_version=int(meta.get("env_version", 0)))

@@ -11,6 +11,8 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
+from envs.versions import check_version
+
 SCENARIOS = ("highway", "grf-single-player", "grf-two-player", "grf-5v5")
 
 
@@ -35,7 +37,11 @@ class PPOConfig:
     value_coef: float = 0.5
     """Weight of the value loss."""
     entropy_coef: float = 0.02
-    """Weight of the entropy bonus."""
+    """Weight of the entropy bonus (at the first update, when annealed)."""
+    entropy_coef_final: float = 0.0
+    """Weight of the entropy bonus after ``entropy_anneal_updates`` updates (linear in between)."""
+    entropy_anneal_updates: int = 0
+    """Updates over which the entropy weight goes from entropy_coef to entropy_coef_final (0: constant entropy_coef)."""
     max_grad_norm: float = 25.0
     """Gradient clipping by global norm."""
     epochs: int = 1
@@ -44,6 +50,29 @@ class PPOConfig:
     """Minibatches per epoch."""
     normalize_advantages: bool = True
     """Standardise advantages per minibatch."""
+
+
+ADVANTAGE_NORMS = ("sum", "per_term")
+
+
+@dataclass
+class CriticConfig:
+    """What the critic predicts (docs/training.md, "Per-term critic")."""
+
+    per_term: bool = False
+    """One value head per named reward term, GAE per term, the policy's advantage their sum."""
+    advantage_norm: str = "sum"
+    """With per_term: "sum" standardises the summed advantage, "per_term" each term's before summing."""
+
+
+@dataclass
+class StyleSamplingConfig:
+    """How training episodes draw their styles (docs/training.md, "Style sampling")."""
+
+    eval_share: float = 0.0
+    """Share of episodes with an evaluation-like style: Floats at 0, 0.5 or 1, one option of each group or none."""
+    adaptive_share: float = 0.0
+    """Share of episodes that target the setting whose own indicator lags most (from recent training episodes)."""
 
 
 @dataclass
@@ -112,7 +141,11 @@ class TrainConfig:
     """Updates between TensorBoard writes."""
     torch_threads: int = 1
     """Threads of the learner's torch."""
+    env_version: int = 0
+    """Version of the scenario's env to train on (highway: 0 or 1; v0 is what the first shipped policies used)."""
     ppo: PPOConfig = field(default_factory=PPOConfig)
+    critic: CriticConfig = field(default_factory=CriticConfig)
+    styles: StyleSamplingConfig = field(default_factory=StyleSamplingConfig)
     network: NetworkConfig = field(default_factory=NetworkConfig)
     rollout: RolloutConfig = field(default_factory=RolloutConfig)
     selfplay: SelfPlayConfig = field(default_factory=SelfPlayConfig)
@@ -149,6 +182,22 @@ class TrainConfig:
             raise ValueError(f"rollout.num_workers must be 0 or more, got {self.rollout.num_workers}")
         if not 0.0 <= self.selfplay.latest_prob + self.selfplay.builtin_prob <= 1.0:
             raise ValueError("selfplay.latest_prob + selfplay.builtin_prob must lie in [0, 1]")
+        if self.critic.advantage_norm not in ADVANTAGE_NORMS:
+            raise ValueError(f"critic.advantage_norm must be one of {', '.join(ADVANTAGE_NORMS)}, "
+                             f"got {self.critic.advantage_norm!r}")
+        shares = (self.styles.eval_share, self.styles.adaptive_share)
+        if min(shares) < 0.0 or sum(shares) > 1.0:
+            raise ValueError(f"styles.eval_share and styles.adaptive_share must be >= 0 with a sum of at most 1, "
+                             f"got {shares[0]} and {shares[1]}")
+        check_version(self.scenario, self.env_version)
+
+    def entropy_coef_at(self, update: int) -> float:
+        """The entropy weight of update number ``update`` (0-based), after its linear schedule."""
+        ppo = self.ppo
+        if ppo.entropy_anneal_updates <= 0:
+            return ppo.entropy_coef
+        progress = min(max(update, 0) / ppo.entropy_anneal_updates, 1.0)
+        return ppo.entropy_coef + progress * (ppo.entropy_coef_final - ppo.entropy_coef)
 
     @property
     def num_envs(self) -> int:
@@ -160,7 +209,8 @@ class TrainConfig:
     @classmethod
     def from_dict(cls, data: dict) -> "TrainConfig":
         data = dict(data)
-        sections = {"ppo": PPOConfig, "network": NetworkConfig, "rollout": RolloutConfig, "selfplay": SelfPlayConfig}
+        sections = {"ppo": PPOConfig, "critic": CriticConfig, "styles": StyleSamplingConfig, "network": NetworkConfig,
+                    "rollout": RolloutConfig, "selfplay": SelfPlayConfig}
         for name, section in sections.items():
             values = dict(data.get(name, {}))
             if name == "selfplay" and "builtin_difficulties" in values:

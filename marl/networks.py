@@ -8,6 +8,9 @@ identity; the critic is centralized: it reads the env's global ``state()``
 (from the agent's team's side) with the agent's identity and style. Without a
 centralized critic (highway) the value head reads the actor's concatenation.
 
+With a per-term critic (``n_values > 1``) the value head predicts one value
+per named reward term, whose sum is the return's value.
+
 Illegal actions get a logit of ``MASKED_LOGIT``, i.e. probability zero.
 """
 
@@ -34,10 +37,16 @@ class StyleActorCritic(nn.Module):
     """Actor and critic for one scenario; dimensions come from the env adapter."""
 
     def __init__(self, obs_dim: int, style_dim: int, n_actions: int, n_ids: int, state_dim: int | None,
-                 config: NetworkConfig) -> None:
+                 config: NetworkConfig, value_terms: tuple[str, ...] | None = None) -> None:
+        """``value_terms``: the reward terms of a per-term critic, one value each; None for one scalar value."""
         super().__init__()
         self.config = config
         self.obs_dim, self.style_dim, self.n_actions, self.n_ids = obs_dim, style_dim, n_actions, n_ids
+        self.value_terms = None if value_terms is None else tuple(value_terms)
+        n_values = 1 if value_terms is None else len(self.value_terms)
+        if n_values < 1:
+            raise ValueError("a per-term critic needs at least one reward term")
+        self.n_values = n_values
         self.centralized = state_dim is not None
         h, hs = config.hidden, config.style_hidden
         self.obs_encoder = mlp([obs_dim + n_ids] + [h] * config.layers)
@@ -45,14 +54,14 @@ class StyleActorCritic(nn.Module):
         self.policy_head = mlp([h + hs, h, n_actions], final_activation=False)
         if self.centralized:
             self.state_encoder = mlp([state_dim + n_ids] + [h] * config.layers)
-        self.value_head = mlp([h + hs, h, 1], final_activation=False)
+        self.value_head = mlp([h + hs, h, n_values], final_activation=False)
 
     def _ids(self, agent_ids: torch.Tensor) -> torch.Tensor:
         return nn.functional.one_hot(agent_ids.long(), self.n_ids).float()
 
     def forward(self, obs: torch.Tensor, style: torch.Tensor, mask: torch.Tensor, agent_ids: torch.Tensor,
                 state: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
-        """Masked logits (B, n_actions) and values (B,)."""
+        """Masked logits (B, n_actions) and values (B, n_values)."""
         ids = self._ids(agent_ids)
         style_features = self.style_encoder(style)
         actor_features = torch.cat([self.obs_encoder(torch.cat([obs, ids], -1)), style_features], -1)
@@ -61,12 +70,12 @@ class StyleActorCritic(nn.Module):
             critic_features = torch.cat([self.state_encoder(torch.cat([state, ids], -1)), style_features], -1)
         else:
             critic_features = actor_features
-        return logits, self.value_head(critic_features).squeeze(-1)
+        return logits, self.value_head(critic_features)
 
     @torch.no_grad()
     def act(self, obs, style, mask, agent_ids, state=None, generator: torch.Generator | None = None,
             deterministic: bool = False) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Sampled (or greedy) actions, their log-probabilities and the values, for one batch of agents."""
+        """Sampled (or greedy) actions, their log-probabilities and the values (B, n_values), for one batch of agents."""
         logits, values = self.forward(obs, style, mask, agent_ids, state)
         if deterministic:
             actions = logits.argmax(-1)

@@ -11,6 +11,12 @@ Policy loss, with ratio ``r = pi / pi_old`` and ``r_c = clip(r, 1 - eps, 1 + eps
 
 Value loss ``mean((V - G)^2)`` with ``G = V_old + A`` (Eq. 5); the total adds
 ``value_coef`` times it and subtracts ``entropy_coef`` times the entropy.
+
+A per-term critic predicts one value per named reward term. GAE then runs per
+term (each term is a reward stream of its own), the policy's advantage is the
+sum of the terms' advantages, standardised after summing (``"sum"``) or each
+term before (``"per_term"``), and the value loss sums the terms' squared
+errors. With one term every quantity is the scalar critic's.
 """
 
 from __future__ import annotations
@@ -59,8 +65,11 @@ class Batch:
     actions: torch.Tensor
     old_log_probs: torch.Tensor
     old_values: torch.Tensor
+    """(B, n_values): one column per reward term with a per-term critic, else one."""
     advantages: torch.Tensor
+    """(B, n_values), like ``old_values``."""
     returns: torch.Tensor
+    """(B, n_values), like ``old_values``."""
     state: torch.Tensor | None = None
 
     def __len__(self) -> int:
@@ -69,6 +78,12 @@ class Batch:
     def select(self, index: torch.Tensor) -> "Batch":
         return Batch(**{f.name: (None if getattr(self, f.name) is None else getattr(self, f.name)[index])
                         for f in fields(self)})
+
+    @staticmethod
+    def concat(batches: list["Batch"]) -> "Batch":
+        """One batch of the transitions of ``batches``, in order."""
+        return Batch(**{f.name: (None if getattr(batches[0], f.name) is None
+                                 else torch.cat([getattr(b, f.name) for b in batches])) for f in fields(Batch)})
 
 
 @dataclass
@@ -89,18 +104,36 @@ def dual_clip_objective(ratio: torch.Tensor, advantages: torch.Tensor, clip: flo
     return torch.where(advantages < 0, torch.max(objective, dual_clip * advantages), objective)
 
 
-def ppo_loss(net: StyleActorCritic, batch: Batch, config: PPOConfig) -> tuple[torch.Tensor, LossStats]:
+def _standardise(x: torch.Tensor) -> torch.Tensor:
+    return (x - x.mean(0)) / (x.std(0) + 1e-8)
+
+
+def policy_advantages(advantages: torch.Tensor, normalize: bool, advantage_norm: str = "sum") -> torch.Tensor:
+    """The policy's advantage (B,) from per-term advantages (B, n_values): their sum, standardised once
+    (``"sum"``) or term by term before summing (``"per_term"``); ``normalize=False`` keeps the plain sum."""
+    if advantages.dim() == 1:
+        advantages = advantages[:, None]
+    if not normalize or advantages.shape[0] < 2:
+        return advantages.sum(-1)
+    if advantage_norm == "per_term":
+        return _standardise(advantages).sum(-1)
+    if advantage_norm != "sum":
+        raise ValueError(f"advantage_norm must be 'sum' or 'per_term', got {advantage_norm!r}")
+    return _standardise(advantages.sum(-1))
+
+
+def ppo_loss(net: StyleActorCritic, batch: Batch, config: PPOConfig,
+             advantage_norm: str = "sum") -> tuple[torch.Tensor, LossStats]:
     """The dual-clip PPO loss of one (mini)batch."""
     logits, values = net(batch.obs, batch.style, batch.mask, batch.agent_ids, batch.state)
     log_probs_all = torch.log_softmax(logits, -1)
     log_probs = log_probs_all.gather(-1, batch.actions.long()[:, None]).squeeze(-1)
-    advantages = batch.advantages
-    if config.normalize_advantages and len(batch) > 1:
-        advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+    advantages = policy_advantages(batch.advantages, config.normalize_advantages, advantage_norm)
     ratio = torch.exp(log_probs - batch.old_log_probs)
     negative = advantages < 0
     policy_loss = -dual_clip_objective(ratio, advantages, config.clip, config.dual_clip).mean()
-    value_loss = ((values - batch.returns) ** 2).mean()
+    returns = batch.returns if batch.returns.dim() == 2 else batch.returns[:, None]
+    value_loss = ((values - returns) ** 2).sum(-1).mean()
     probs = torch.softmax(logits, -1)
     entropy = -(probs * log_probs_all).sum(-1).mean()
     loss = policy_loss + config.value_coef * value_loss - config.entropy_coef * entropy
@@ -115,7 +148,7 @@ def ppo_loss(net: StyleActorCritic, batch: Batch, config: PPOConfig) -> tuple[to
 
 
 def ppo_update(net: StyleActorCritic, optimizer: torch.optim.Optimizer, batch: Batch, config: PPOConfig,
-               generator: torch.Generator) -> LossStats:
+               generator: torch.Generator, advantage_norm: str = "sum") -> LossStats:
     """``epochs`` passes of shuffled minibatches; returns the stats averaged over minibatches."""
     size = len(batch)
     minibatch = max(1, size // config.num_minibatches)
@@ -123,7 +156,7 @@ def ppo_update(net: StyleActorCritic, optimizer: torch.optim.Optimizer, batch: B
     for _ in range(config.epochs):
         order = torch.randperm(size, generator=generator)
         for start in range(0, size - minibatch + 1, minibatch):
-            loss, stats = ppo_loss(net, batch.select(order[start:start + minibatch]), config)
+            loss, stats = ppo_loss(net, batch.select(order[start:start + minibatch]), config, advantage_norm)
             optimizer.zero_grad()
             loss.backward()
             torch.nn.utils.clip_grad_norm_(net.parameters(), config.max_grad_norm)

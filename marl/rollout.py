@@ -32,11 +32,13 @@ from typing import Callable, Mapping
 import numpy as np
 import torch
 
+from envs.styles import StyleGenerator
 from marl.adapters import EpisodeSummary, SlotArrays, make_adapter
 from marl.networks import StyleActorCritic
 from marl.ppo import Batch, gae
 
 SELF = "self"  # the learner plays every live slot (and learns from all of them)
+_STYLE_STREAM = 0x57AB  # the style mixture's random stream, apart from the episode's own seed
 
 
 class WorkerFailure(RuntimeError):
@@ -58,12 +60,22 @@ class ChunkPart:
 
 
 class EnvGroup:
-    """The envs of one worker, the networks that act in them, and the commands they answer."""
+    """The envs of one worker, the networks that act in them, and the commands they answer.
+
+    ``env_kwargs`` go to the envs, except two that are the worker's:
+    ``env_version`` (which version of the scenario's env to build) and
+    ``style_eval_share`` (the share of new episodes whose style the worker draws
+    evaluation-like, :meth:`envs.styles.StyleGenerator.sample_eval_like`; the
+    others keep the env's own uniform draw).
+    """
 
     def __init__(self, scenario: str, n_envs: int, env_kwargs: dict, run_seed: int = 0, env_offset: int = 0) -> None:
+        env_kwargs = dict(env_kwargs)
+        self.eval_share = float(env_kwargs.pop("style_eval_share", 0.0))
         self.adapters = [make_adapter(scenario, **env_kwargs) for _ in range(n_envs)]
         self.run_seed, self.env_offset = run_seed, env_offset
         probe = self.adapters[0]
+        self.term_names = tuple(probe.term_names)
         self.n_slots, self.slot_ids, self.slot_team = probe.n_slots, probe.slot_ids, probe.slot_team
         self._net: StyleActorCritic | None = None
         self._version = -1
@@ -72,18 +84,30 @@ class EnvGroup:
     def describe(self) -> dict:
         a = self.adapters[0]
         return {"n_slots": a.n_slots, "obs_dim": a.obs_dim, "style_dim": a.style_dim, "n_actions": a.n_actions,
-                "n_ids": a.n_ids, "state_dim": a.state_dim, "slot_ids": a.slot_ids, "slot_team": a.slot_team}
+                "n_ids": a.n_ids, "state_dim": a.state_dim, "slot_ids": a.slot_ids, "slot_team": a.slot_team,
+                "term_names": list(a.term_names)}
 
     # ------------------------------------------------------------ episodes
     def _seed(self, env: int) -> int:
         return episode_seed(self.run_seed, self.boundary, self.env_offset + env, int(self._episode[env]), self._restarts)
+
+    def _reset(self, env: int) -> SlotArrays:
+        seed = self._seed(env)
+        adapter = self.adapters[env]
+        styles = None
+        if self.eval_share > 0.0:
+            rng = np.random.default_rng([seed, _STYLE_STREAM])
+            if rng.random() < self.eval_share:
+                generator = StyleGenerator(adapter.spec, seed=rng)
+                styles = {team: generator.sample_eval_like() for team in adapter.teams}
+        return adapter.reset(seed, _mode_of(self.opponents[env]), styles)
 
     def start(self, boundary: int, restarts: int, opponents: list[str], pending: list[str]) -> None:
         """Fresh episodes in every env."""
         self.boundary, self._restarts = boundary, restarts
         self._episode = np.zeros(len(self.adapters), dtype=np.int64)
         self.opponents, self.pending = list(opponents), list(pending)
-        self._current = [adapter.reset(self._seed(e), _mode_of(self.opponents[e])) for e, adapter in enumerate(self.adapters)]
+        self._current = [self._reset(e) for e in range(len(self.adapters))]
 
     # ------------------------------------------------------------ networks
     def _load(self, meta: dict, version: int, weights: dict | None, opponents: dict[str, dict]) -> None:
@@ -135,6 +159,8 @@ class EnvGroup:
         generator = torch.Generator().manual_seed(sample_seed)
         upcoming = [list(queue) for queue in upcoming]
         E, S = len(self.adapters), self.n_slots
+        per_term = meta.get("value_terms") is not None
+        K = len(meta["value_terms"]) if per_term else 1
         ids = np.broadcast_to(self.slot_ids, (E, S))
         first = self._current[0]
         shape = (length, E, S)
@@ -144,8 +170,8 @@ class EnvGroup:
         state = None if first.state is None else np.zeros(shape + first.state.shape[1:], dtype=np.float32)
         actions = np.zeros(shape, dtype=np.int64)
         log_probs = np.zeros(shape, dtype=np.float32)
-        values = np.zeros(shape, dtype=np.float32)
-        rewards = np.zeros(shape, dtype=np.float32)
+        values = np.zeros(shape + (K,), dtype=np.float32)
+        rewards = np.zeros(shape + (K,), dtype=np.float32)
         dones = np.zeros(shape, dtype=bool)
         learn = np.zeros(shape, dtype=bool)
         episodes: list[tuple[str, EpisodeSummary]] = []
@@ -160,7 +186,7 @@ class EnvGroup:
                 actions[t] = self._act(current, owner, ids, generator, (log_probs[t], values[t]))
                 for env, adapter in enumerate(self.adapters):
                     result = adapter.step(actions[t, env])
-                    rewards[t, env] = result.rewards
+                    rewards[t, env] = result.term_rewards if per_term else result.rewards[:, None]
                     dones[t, env] = result.done
                     if result.truncated and result.final is not None and learn[t, env].any():
                         # A time-limit cut is not a terminal state: bootstrap from the final observation.
@@ -174,17 +200,19 @@ class EnvGroup:
                         self._episode[env] += 1
                         self.opponents[env] = self.pending[env]
                         self.pending[env] = upcoming[env].pop(0) if upcoming[env] else SELF
-                        self._current[env] = adapter.reset(self._seed(env), _mode_of(self.opponents[env]))
+                        self._current[env] = self._reset(env)
                     else:
                         self._current[env] = result.arrays
             current = _stack(self._current)
-            last_values = np.zeros((E, S), dtype=np.float32)
+            last_values = np.zeros((E, S, K), dtype=np.float32)
             rows = current["live"] & (self._owners() == "")
             if rows.any():
                 _, _, v = self._net.act(*_tensors(current, ids, rows), generator=generator)
                 last_values[rows] = v.numpy()
-        advantages, returns = gae(rewards.reshape(length, -1), values.reshape(length, -1), dones.reshape(length, -1),
-                                  last_values.reshape(-1), gamma, lam)
+        # Each term is a reward stream of its own: GAE runs over (env, slot, term) columns alike.
+        term_dones = np.repeat(dones[..., None], K, axis=-1)
+        advantages, returns = gae(rewards.reshape(length, -1), values.reshape(length, -1),
+                                  term_dones.reshape(length, -1), last_values.reshape(-1), gamma, lam)
         keep = learn.reshape(-1)
 
         def flat(x):
@@ -192,7 +220,7 @@ class EnvGroup:
 
         arrays = {"obs": flat(obs), "style": flat(style), "mask": flat(mask), "agent_ids": flat(np.broadcast_to(ids, shape)),
                   "actions": flat(actions), "old_log_probs": flat(log_probs), "old_values": flat(values),
-                  "advantages": advantages.reshape(-1)[keep], "returns": returns.reshape(-1)[keep],
+                  "advantages": advantages.reshape(-1, K)[keep], "returns": returns.reshape(-1, K)[keep],
                   "state": None if state is None else flat(state)}
         return ChunkPart(arrays, episodes, list(self.opponents), list(self.pending))
 
@@ -346,6 +374,8 @@ class Collector:
         self.n_slots, self.obs_dim, self.style_dim = shape["n_slots"], shape["obs_dim"], shape["style_dim"]
         self.n_actions, self.n_ids, self.state_dim = shape["n_actions"], shape["n_ids"], shape["state_dim"]
         self.slot_ids, self.slot_team = np.asarray(shape["slot_ids"]), np.asarray(shape["slot_team"])
+        self.term_names = tuple(shape["term_names"])
+        self.env_version = int(self.env_kwargs.get("env_version", 0))
         self.boundary = 0
         self._restarts = 0
         self._sent_version = [-1] * self._n_workers
@@ -404,7 +434,7 @@ class Collector:
         """
         from marl.checkpoint import network_meta
 
-        meta = network_meta(net, self.scenario, net.config, self.state_dim)
+        meta = network_meta(net, self.scenario, net.config, self.state_dim, self.env_version)
         upcoming = [[next_opponent() for _ in range(2)] for _ in range(self.num_envs)]
         weights = net.state_dict()
         failed: dict[int, Exception] = {}
@@ -458,6 +488,7 @@ class Collector:
 
 
 def _batch_of(parts: list[dict]) -> Batch:
+    """One batch of the workers' flat arrays (an empty one when no worker answered)."""
     names = ("obs", "style", "mask", "agent_ids", "actions", "old_log_probs", "old_values", "advantages", "returns",
              "state")
     values = {}

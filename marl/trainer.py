@@ -13,6 +13,7 @@ from an interruption between boundaries starts fresh episodes there.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from dataclasses import dataclass, field
@@ -48,15 +49,9 @@ class UpdateLog:
     opponents: dict[str, dict[str, float]] = field(default_factory=dict)
 
 
-def _concat(batches: list[Batch]) -> Batch:
-    fields = Batch.__dataclass_fields__
-    return Batch(**{name: (None if getattr(batches[0], name) is None else torch.cat([getattr(b, name) for b in batches]))
-                    for name in fields})
-
-
 # The metric each style parameter steers, for style-conditioned logging (low half vs high half of its values).
 STYLE_METRICS = {
-    "highway": {"speed": "average_speed_mps", "ttc": "average_ttc_s", "change_lane": "lane_change_action_ratio",
+    "highway": {"speed": "average_speed_mps", "ttc": "average_ttc_s", "change_lane": "lane_changes_per_min",
                 "lane_left": "share_left", "lane_middle": "share_middle", "lane_right": "share_right"},
     "grf-single-player": {"area_x_front": "mean_x", "area_x_back": "mean_x", "area_y_left": "mean_y",
                           "area_y_right": "mean_y", "move_dribble": "dribble_ratio", "move_run": "run_ratio"},
@@ -86,12 +81,16 @@ class Trainer:
         self.config = config
         torch.set_num_threads(config.torch_threads)
         self.env_kwargs = dict(env_kwargs or {})
+        worker_kwargs = {**self.env_kwargs, "env_version": config.env_version}
+        if config.styles.eval_share > 0.0:
+            worker_kwargs["style_eval_share"] = config.styles.eval_share
         self.collector = Collector(config.scenario, config.rollout.num_workers, config.rollout.envs_per_worker,
-                                   config.seed, self.env_kwargs, config.rollout.step_timeout_s,
+                                   config.seed, worker_kwargs, config.rollout.step_timeout_s,
                                    config.rollout.backend, config.rollout.ray_address)
         c = self.collector
         torch.manual_seed(config.seed)
-        self.net = StyleActorCritic(c.obs_dim, c.style_dim, c.n_actions, c.n_ids, c.state_dim, config.network)
+        self.net = StyleActorCritic(c.obs_dim, c.style_dim, c.n_actions, c.n_ids, c.state_dim, config.network,
+                                    c.term_names if config.critic.per_term else None)
         self.optimizer = make_optimizer(self.net, config.ppo)
         self.generator = torch.Generator().manual_seed(config.seed)
         self.rng = np.random.default_rng(config.seed)
@@ -113,7 +112,7 @@ class Trainer:
         return {
             "format": 1,
             "config": self.config.to_dict(),
-            "meta": network_meta(self.net, self.config.scenario, self.config.network, self.collector.state_dim),
+            "meta": self._meta(),
             "network": self.net.state_dict(),
             "optimizer": self.optimizer.state_dict(),
             "generator": self.generator.get_state(),
@@ -123,6 +122,10 @@ class Trainer:
             "update": self.update,
             "env_steps": self.env_steps,
         }
+
+    def _meta(self) -> dict:
+        return network_meta(self.net, self.config.scenario, self.config.network, self.collector.state_dim,
+                            self.config.env_version)
 
     def _restore(self, saved: dict) -> None:
         self.net.load_state_dict(saved["network"])
@@ -136,7 +139,7 @@ class Trainer:
 
     def save(self) -> None:
         atomic_save(self._state(), self.run_dir / CHECKPOINT)
-        meta = network_meta(self.net, self.config.scenario, self.config.network, self.collector.state_dim)
+        meta = self._meta()
         save_policy(self.run_dir / POLICY, self.net, meta, {"update": self.update, "env_steps": self.env_steps,
                                                             "seed": self.config.seed})
 
@@ -188,9 +191,10 @@ class Trainer:
             chunks.append(chunk)
             transitions += chunk.agent_steps
             env_steps += config.rollout.trajectory_length * self.collector.num_envs
-        batch = _concat([c.batch for c in chunks if len(c.batch)])
+        batch = Batch.concat([c.batch for c in chunks if len(c.batch)])
         self.net.train()
-        loss = ppo_update(self.net, self.optimizer, batch, config.ppo, self.generator)
+        ppo = dataclasses.replace(config.ppo, entropy_coef=config.entropy_coef_at(self.update))
+        loss = ppo_update(self.net, self.optimizer, batch, ppo, self.generator, config.critic.advantage_norm)
         self.update += 1
         self.env_steps += env_steps
         elapsed = time.perf_counter() - start

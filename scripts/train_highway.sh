@@ -1,11 +1,19 @@
 #!/usr/bin/env bash
-# Train (or, with --resume, continue) the shipped highway multi-style policy.
+# Train (or, with --resume, continue) the shipped highway policy on lcmsp/HighwayStyle-v1.
 # The run folder holds checkpoint.pt (to resume), policy.pt (to act), progress.jsonl and TensorBoard logs.
-# Settings that differ from Table 6: Adam beta1 0.9, 4 epochs, gamma 0.95, entropy 0.01, batch 4,096
-# (a 2-core machine cannot afford the paper's 15,000-transition batches at a useful update rate).
+# The recipe (docs/training.md, "Highway v1"): gamma 0.99 (the v1 collision cost's horizon), entropy 0.03
+# annealed to 0.01 over 300 updates, the per-term critic, half of the episodes on evaluation-like styles,
+# batches of 4,096 transitions (a 2-core machine cannot afford the paper's 15,000 at a useful update rate),
+# Adam beta1 0.9, 4 epochs. CRITIC=scalar trains the A/B run's scalar-critic arm instead.
+# The v0 policy was trained by the previous version of this script (docs/results.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 RUN_DIR="${RUN_DIR:-checkpoints/highway}"
-exec .venv/bin/lcmsp train --scenario highway --run-dir "$RUN_DIR" --seed 0 --updates "${UPDATES:-250}" \
-  --checkpoint_every 10 --rollout.num_workers 2 --rollout.envs_per_worker 2 --rollout.batch_size 4096 \
-  --ppo.learning_rate 3e-4 --ppo.adam_beta1 0.9 --ppo.epochs 4 --ppo.gamma 0.95 --ppo.entropy_coef 0.01 "$@"
+PER_TERM=true
+if [ "${CRITIC:-per_term}" = "scalar" ]; then PER_TERM=false; fi
+exec .venv/bin/lcmsp train --scenario highway --env_version 1 --run-dir "$RUN_DIR" --seed "${SEED:-0}" \
+  --updates "${UPDATES:-400}" --checkpoint_every 10 \
+  --rollout.num_workers "${WORKERS:-2}" --rollout.envs_per_worker "${ENVS:-2}" --rollout.batch_size 4096 \
+  --ppo.learning_rate 3e-4 --ppo.adam_beta1 0.9 --ppo.epochs 4 --ppo.gamma 0.99 \
+  --ppo.entropy_coef 0.03 --ppo.entropy_coef_final 0.01 --ppo.entropy_anneal_updates 300 \
+  --critic.per_term "$PER_TERM" --styles.eval_share 0.5 "$@"

@@ -410,7 +410,8 @@ def test_episode_metrics_summarise_the_step_metrics():
 
 def _metrics(**fields) -> EpisodeMetrics:
     base = dict(steps=400, average_speed_mps=25.0, average_ttc_s=8.0, lane_change_action_ratio=0.1,
-                lane_change_ratio=0.05, share_left=0.2, share_middle=0.6, share_right=0.2, crashed=False)
+                lane_change_ratio=0.05, lane_changes_per_min=3.0, share_left=0.2, share_middle=0.6, share_right=0.2,
+                crashed=False)
     return EpisodeMetrics(**{**base, **fields})
 
 
@@ -419,9 +420,14 @@ def test_success_criteria_follow_the_threshold_table():
     assert evaluate_success(_metrics(average_speed_mps=fast_low), {"speed": 1.0}) == {"speed": True}
     assert evaluate_success(_metrics(average_speed_mps=fast_low - 0.1), {"speed": 1.0}) == {"speed": False}
     assert evaluate_success(_metrics(average_speed_mps=20.0), {"speed": 0.0}) == {"speed": True}
-    rare = SUCCESS_THRESHOLDS["change_lane"]["low"][1]
-    assert evaluate_success(_metrics(lane_change_action_ratio=rare), {"change_lane": 0.0})["change_lane"]
-    assert not evaluate_success(_metrics(lane_change_action_ratio=0.2), {"change_lane": 1.0})["change_lane"]
+    # Change Lane counts completed changes per minute: one in a 40 s episode (1.5 / min) is still "low",
+    # commands that cross no lane line count for nothing.
+    assert evaluate_success(_metrics(lane_changes_per_min=1.5), {"change_lane": 0.0})["change_lane"]
+    assert not evaluate_success(_metrics(lane_changes_per_min=3.0), {"change_lane": 0.0})["change_lane"]
+    assert evaluate_success(_metrics(lane_changes_per_min=3.0), {"change_lane": 0.5})["change_lane"]
+    assert evaluate_success(_metrics(lane_changes_per_min=7.5), {"change_lane": 1.0})["change_lane"]
+    assert not evaluate_success(_metrics(lane_changes_per_min=4.5, lane_change_action_ratio=0.9),
+                                {"change_lane": 1.0})["change_lane"]
     ttc_low, _ = SUCCESS_THRESHOLDS["ttc"]["high"]
     assert evaluate_success(_metrics(average_ttc_s=ttc_low + 0.1), {"ttc": 1.0}) == {"ttc": True}
     left = SUCCESS_THRESHOLDS["lane_left"]["on"][0]

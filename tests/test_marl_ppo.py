@@ -51,7 +51,7 @@ def _batch(net, size=64, seed=0):
     mask[:, 0] = True
     ids, state = torch.randint(0, net.n_ids, (size,), generator=g), torch.randn(size, 4, generator=g)
     actions, log_probs, values = net.act(obs, style, mask, ids, state, generator=g)
-    advantages = torch.randn(size, generator=g)
+    advantages = torch.randn(size, 1, generator=g)
     return Batch(obs, style, mask, ids, actions, log_probs, values, advantages, values + advantages, state)
 
 
@@ -63,7 +63,7 @@ def test_loss_at_the_old_policy_is_minus_mean_advantage_plus_value_and_entropy_t
     logits, values = net(batch.obs, batch.style, batch.mask, batch.agent_ids, batch.state)
     probs = torch.softmax(logits, -1)
     entropy = -(probs * torch.log_softmax(logits, -1)).sum(-1).mean()
-    expected_value = ((values - batch.returns) ** 2).mean()
+    expected_value = ((values[:, 0] - batch.returns[:, 0]) ** 2).mean()
     assert stats.policy_loss == pytest.approx(-float(batch.advantages.mean()), abs=1e-5)
     assert stats.value_loss == pytest.approx(float(expected_value), abs=1e-5)
     assert float(loss) == pytest.approx(stats.policy_loss + 0.5 * float(expected_value) - 0.01 * float(entropy), abs=1e-5)
@@ -89,7 +89,7 @@ def test_masked_actions_have_zero_probability_and_are_never_sampled():
 def test_update_raises_the_probability_of_positive_advantage_actions():
     net = _net()
     batch = _batch(net, size=256)
-    batch.advantages = torch.where(batch.actions == 1, 1.0, -1.0)
+    batch.advantages = torch.where(batch.actions == 1, 1.0, -1.0)[:, None]
     before = torch.log_softmax(net(batch.obs, batch.style, batch.mask, batch.agent_ids, batch.state)[0], -1)[:, 1]
     config = PPOConfig(learning_rate=1e-2, epochs=4, num_minibatches=2, entropy_coef=0.0)
     ppo_update(net, make_optimizer(net, config), batch, config, torch.Generator().manual_seed(0))

@@ -2,11 +2,17 @@
 
 Per step (``info`` of every step): forward speed, time to collision with the
 vehicle ahead, lane and lane group, whether the action was a lane-change
-command and whether it moved the target lane, and whether the ego crashed.
+command, whether it moved the target lane, whether the ego crossed into
+another lane (a completed lane change), and whether the ego crashed.
 
 Per episode (paper Table 3's indicators and Table 10's inputs): average speed,
-average TTC, lane-change action ratio, share of steps in each lane group, and
-whether the episode ended in a crash.
+average TTC, lane-change action ratio, completed lane changes per minute,
+share of steps in each lane group, and whether the episode ended in a crash.
+
+The Change Lane criterion counts completed lane changes per minute, not
+lane-change commands: a command into the road edge, or one cancelled by the
+next, moves nothing, and a policy can send them at every step without ever
+leaving its lane (docs/highway.md).
 
 Table 10 gives the success criteria in words only ("falls within a target
 range", "exceeds a certain threshold"); the numbers are ours and all live in
@@ -49,6 +55,8 @@ class StepMetrics:
     lane_changed: bool
     """The action moved the target lane (a lane change that can happen)."""
     crashed: bool
+    lane_change_completed: bool = False
+    """The ego is in another lane than one step before: it crossed a lane line."""
 
     def as_info(self) -> dict[str, Any]:
         return asdict(self)
@@ -91,8 +99,12 @@ def _lane_coordinates(lane: Any, positions: np.ndarray) -> tuple[np.ndarray, np.
     return delta @ lane.direction, delta @ lane.direction_lateral
 
 
-def measure_step(sim: Any, action: int | None, target_lane_before: int, ttc_horizon_s: float) -> StepMetrics:
-    """The step metrics of highway-env ``sim``'s ego after it stepped with ``action``."""
+def measure_step(sim: Any, action: int | None, target_lane_before: int, ttc_horizon_s: float,
+                 lane_before: int | None = None) -> StepMetrics:
+    """The step metrics of highway-env ``sim``'s ego after it stepped with ``action``.
+
+    ``lane_before`` is the ego's lane one step earlier (None at reset).
+    """
     ego = sim.vehicle
     lanes_count = len(sim.road.network.all_side_lanes(ego.lane_index))
     lane_id = int(ego.lane_index[2])
@@ -104,6 +116,7 @@ def measure_step(sim: Any, action: int | None, target_lane_before: int, ttc_hori
         lane_change_action=action is not None and int(action) in LANE_CHANGE_ACTIONS,
         lane_changed=int(ego.target_lane_index[2]) != int(target_lane_before),
         crashed=bool(ego.crashed),
+        lane_change_completed=lane_before is not None and lane_id != int(lane_before),
     )
 
 
@@ -122,6 +135,9 @@ class EpisodeMetrics:
     share_middle: float
     share_right: float
     crashed: bool
+    lane_changes_per_min: float = math.nan
+    """Completed lane changes (lane lines crossed) per minute of driving: the Change Lane criterion
+    (NaN in records written before it was measured)."""
 
     def share(self, group: str) -> float:
         if group not in LANE_GROUPS:
@@ -135,8 +151,10 @@ class EpisodeMetrics:
 class EpisodeRecorder:
     """Accumulates :class:`StepMetrics` of the steps taken since the last reset."""
 
-    def __init__(self) -> None:
+    def __init__(self, step_s: float = 0.1) -> None:
+        """``step_s``: seconds per step (10 Hz by default), for the per-minute rate."""
         self._steps: list[StepMetrics] = []
+        self._step_s = float(step_s)
 
     def reset(self) -> None:
         self._steps = []
@@ -160,6 +178,8 @@ class EpisodeRecorder:
             average_ttc_s=mean([s.ttc_s for s in self._steps]),
             lane_change_action_ratio=mean([float(s.lane_change_action) for s in self._steps]),
             lane_change_ratio=mean([float(s.lane_changed) for s in self._steps]),
+            lane_changes_per_min=(sum(s.lane_change_completed for s in self._steps) * 60.0 / (count * self._step_s)
+                                  if count else math.nan),
             share_left=mean([float(s.lane_group == "left") for s in self._steps]),
             share_middle=mean([float(s.lane_group == "middle") for s in self._steps]),
             share_right=mean([float(s.lane_group == "right") for s in self._steps]),
@@ -177,8 +197,11 @@ SUCCESS_THRESHOLDS: dict[str, dict[str, tuple[float, float]]] = {
     "speed": {"low": (17.5, 22.5), "mid": (22.5, 27.5), "high": (27.5, 32.5)},
     # Average TTC to the vehicle ahead [s], capped at the 10 s horizon.
     "ttc": {"low": (0.0, 7.5), "mid": (6.0, 9.0), "high": (8.5, 10.0)},
-    # Share of steps with a LANE_LEFT / LANE_RIGHT action.
-    "change_lane": {"low": (0.0, 0.05), "mid": (0.05, 0.30), "high": (0.30, 1.0)},
+    # Completed lane changes per minute. One change in a 40 s episode is 1.5 per
+    # minute, so "low" allows one (to reach a lane the style asks for); "mid" is
+    # 2-4 changes in 40 s, "high" more than 4 (the v1 reward's intervals, 10 s at
+    # 0.5 and 2.5 s at 1, allow up to 6 and 24 per minute).
+    "change_lane": {"low": (0.0, 1.5), "mid": (1.5, 6.0), "high": (6.0, math.inf)},
     # Share of steps in the asked-for lane group: (threshold, 1]. The middle
     # group holds two of the four lanes, so it asks for more.
     "lane_left": {"on": (0.5, 1.0)},
@@ -216,8 +239,8 @@ def ttc_success(metrics: EpisodeMetrics, degree: float) -> bool:
 
 
 def change_lane_success(metrics: EpisodeMetrics, degree: float) -> bool:
-    """Table 10: the lane-change action ratio falls within the target range of ``degree``; no crash."""
-    return not metrics.crashed and _within(metrics.lane_change_action_ratio, "change_lane", float_level(degree))
+    """Table 10: the completed lane changes per minute fall within the target range of ``degree``; no crash."""
+    return not metrics.crashed and _within(metrics.lane_changes_per_min, "change_lane", float_level(degree))
 
 
 def lane_success(metrics: EpisodeMetrics, option: str) -> bool:

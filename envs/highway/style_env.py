@@ -30,7 +30,7 @@ from gymnasium import spaces
 
 from envs.highway.fast_sim import AcceleratedHighwayEnv
 from envs.highway.metrics import EpisodeMetrics, EpisodeRecorder, StepMetrics, measure_step
-from envs.highway.rewards import RewardCoefficients, reward_terms, total_reward
+from envs.highway.rewards import TERM_NAMES, RewardCoefficients, reward_terms, total_reward
 from envs.styles import HIGHWAY, StyleGenerator
 
 # After fast_sim, whose guarded import names the missing extra.
@@ -138,6 +138,8 @@ class HighwayStyleEnv(gym.Env):
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
+    reward_term_names = TERM_NAMES
+    """The names of ``info["reward_terms"]``, in order."""
 
     def __init__(
         self,
@@ -165,7 +167,8 @@ class HighwayStyleEnv(gym.Env):
 
         self._styles = StyleGenerator(HIGHWAY, seed=None)
         self._style = HIGHWAY.neutral()
-        self._recorder = EpisodeRecorder()
+        self._recorder = EpisodeRecorder(step_s=1.0 / self.config.policy_frequency_hz)
+        self._lane = 0
 
     # ------------------------------------------------------------ gymnasium
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
@@ -183,6 +186,8 @@ class HighwayStyleEnv(gym.Env):
         kinematics, _ = self._sim.reset(seed=seed)
         self._recorder.reset()
         metrics = measure_step(self._sim, None, self._target_lane(), self.config.ttc_horizon_s)
+        self._lane = metrics.lane
+        self._on_reset(metrics)
         info = {**metrics.as_info(), "style": self._style.copy()}
         return self._observation(kinematics), info
 
@@ -192,9 +197,11 @@ class HighwayStyleEnv(gym.Env):
             raise ValueError(f"action {action!r} is not in {self.action_space}")
         target_lane_before = self._target_lane()
         kinematics, _, terminated, truncated, _ = self._sim.step(int(action))
-        metrics = measure_step(self._sim, int(action), target_lane_before, self.config.ttc_horizon_s)
+        metrics = measure_step(self._sim, int(action), target_lane_before, self.config.ttc_horizon_s, self._lane)
+        self._lane = metrics.lane
         self._recorder.record(metrics)
         terms = self._reward_terms(metrics)
+        self._on_step(metrics, bool(terminated))
         info: dict[str, Any] = {**metrics.as_info(), "reward_terms": terms, "style": self._style.copy()}
         if terminated or truncated:
             info["episode_metrics"] = self._recorder.summary().as_dict()
@@ -242,6 +249,12 @@ class HighwayStyleEnv(gym.Env):
 
     def _observation(self, kinematics: np.ndarray) -> np.ndarray:
         return np.concatenate([np.asarray(kinematics, dtype=np.float32).reshape(-1), self._style])
+
+    def _on_reset(self, metrics: StepMetrics) -> None:
+        """Hook for subclasses: the episode started in the state ``metrics`` describes."""
+
+    def _on_step(self, metrics: StepMetrics, terminated: bool) -> None:
+        """Hook for subclasses: called after a step's reward terms were computed."""
 
     def _target_lane(self) -> int:
         return int(self._sim.vehicle.target_lane_index[2])

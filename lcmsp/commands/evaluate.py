@@ -15,7 +15,7 @@ from pathlib import Path
 
 HELP = "evaluate translators and multi-style policies; write a report folder (tables, plots, summary)"
 
-STUDIES = ("alignment", "execution", "indicators", "combinations", "extremes", "sweep", "replay")
+from lcmsp.evaluation.studies import STUDIES
 
 
 def _int_list(text: str) -> list[int]:
@@ -56,6 +56,8 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
                       help="5v5 opponent: gfootball's AI (default) or the same policy under random styles")
     play.add_argument("--opponent-difficulty", type=float, default=0.05, metavar="D",
                       help="the built-in AI's difficulty in [0, 1] (default 0.05)")
+    play.add_argument("--env-version", type=int, default=None, metavar="V",
+                      help="the env version to play (default: the one the policy was trained on; 0 for random)")
     play.add_argument("--workers", type=int, default=1, metavar="W", help="parallel worker processes (default 1)")
     play.add_argument("--no-progress", action="store_true", help="no progress bars")
     words = parser.add_argument_group("instructions and translators")
@@ -82,14 +84,14 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("study", nargs="?", choices=STUDIES,
                         help="alignment | execution (Table 2, Figures 4, 11; 5v5: Figures 12, 5) | indicators "
-                             "(Table 3) | combinations (Table 11) | extremes (Table 12) | sweep (Figure 13) | replay "
-                             "(Figure 6)")
+                             "(Table 3) | combinations (Table 11) | extremes (Table 12) | sweep (Figure 13) | controllability "
+                             "(does each style act?) | replay (Figure 6)")
     parser.add_argument("--translator", type=name_list, default=None, metavar="NAME",
                         help="dtp or talar (alignment, execution, replay of an instruction)")
     add_common_arguments(parser)
     styles = parser.add_argument_group("style studies and replays")
     styles.add_argument("--params", type=name_list, default=None, metavar="P,P,...",
-                        help="style parameters for indicators / sweep (default all that apply)")
+                        help="style parameters for indicators / sweep / controllability (default all that apply)")
     styles.add_argument("--step", type=float, default=0.05, help="sweep step (default 0.05: 21 values)")
     styles.add_argument("--instruction", default=None, help="replay: the instruction to translate and play")
     styles.add_argument("--style", default=None, metavar="K=V,...", help="replay: the style to play (others neutral)")
@@ -165,7 +167,8 @@ def study_config(study: str, translators: list[str], args: argparse.Namespace):
         episodes=args.episodes, seeds=args.seeds, params=getattr(args, "params", None),
         step=getattr(args, "step", 0.05),
         run=RunConfig(policy=args.policy, max_steps=args.max_steps, deterministic=args.deterministic,
-                      opponent=args.opponent, opponent_difficulty=args.opponent_difficulty),
+                      opponent=args.opponent, opponent_difficulty=args.opponent_difficulty,
+                      env_version=getattr(args, "env_version", None)),
         workers=args.workers, progress=not args.no_progress, instruction=getattr(args, "instruction", None),
         style=parse_style(getattr(args, "style", None)), replay_format=getattr(args, "format", "gif"),
         replay_every=getattr(args, "frame_every", 1), replay_width=getattr(args, "width", 640),

@@ -85,15 +85,16 @@ def run(args: argparse.Namespace) -> int:
     translator = make_translator(args.translator, scenario=args.scenario, **options)
     script = controls.load_script(args.script) if args.script else []
 
+    version = int(getattr(policy, "env_version", 0))  # the env the policy was trained on
     if args.scenario == "highway":
-        from envs.highway import HighwayStyleEnv
+        from envs.versions import make_highway_env
 
-        env = HighwayStyleEnv()
+        env = make_highway_env(version)
         apply, target = controls.highway_applier(env), None
     else:
-        module = {"grf-single-player": "grf_single_player_v0", "grf-two-player": "grf_two_player_v0",
-                  "grf-5v5": "grf_5v5_v0"}[args.scenario]
-        env = importlib.import_module(f"envs.football.{module}").parallel_env(
+        from envs.versions import football_module_name
+
+        env = importlib.import_module(football_module_name(args.scenario, version)).parallel_env(
             **({"opponent": "builtin_ai"} if args.scenario == "grf-5v5" else {}))
         apply, target = controls.football_applier(env), args.target
     controller = controls.InstructionController(translator, args.scenario, apply, default_target=target, script=script)

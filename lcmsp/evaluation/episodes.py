@@ -17,13 +17,10 @@ import numpy as np
 
 from envs.styles import get_spec
 
+from envs.versions import ENV_VERSIONS
+
 OPPONENTS = ("builtin_ai", "policy")
-SCENARIOS = ("highway", "grf-single-player", "grf-two-player", "grf-5v5")
-_FOOTBALL_MODULES = {
-    "grf-single-player": "envs.football.grf_single_player_v0",
-    "grf-two-player": "envs.football.grf_two_player_v0",
-    "grf-5v5": "envs.football.grf_5v5_v0",
-}
+SCENARIOS = tuple(ENV_VERSIONS)
 OUR_TEAM = "team_0"
 
 
@@ -41,6 +38,8 @@ class RunConfig:
     """5v5 only: ``builtin_ai`` (gfootball's AI) or ``policy`` (the same policy under a random style, D.4.3)."""
     opponent_difficulty: float = 0.05
     """Difficulty of the built-in AI, in [0, 1]."""
+    env_version: int | None = None
+    """Version of the scenario's env; None: the one a trained policy was trained on (0 for ``random``)."""
 
     def __post_init__(self) -> None:
         if self.max_steps is not None and self.max_steps < 1:
@@ -145,29 +144,38 @@ class EpisodeRunner:
             self._policies[job.scenario] = load_policy(self.config.policy, job.scenario)
         return self._policies[job.scenario]
 
-    def _env(self, scenario: str):
-        env = self._envs.get(scenario)
+    def _version(self, policy) -> int:
+        if self.config.env_version is not None:
+            return self.config.env_version
+        return int(getattr(policy, "env_version", 0))
+
+    def _env(self, scenario: str, version: int = 0):
+        env = self._envs.get((scenario, version))
         if env is not None:
             return env
         if scenario == "highway":
             import gymnasium as gym
 
-            import envs  # noqa: F401  (registers lcmsp/HighwayStyle-v0)
+            import envs  # noqa: F401  (registers the lcmsp/HighwayStyle ids)
+            from envs.versions import HIGHWAY_IDS, check_version
 
-            env = gym.make("lcmsp/HighwayStyle-v0", render_mode="rgb_array" if self._render else None)
+            check_version(scenario, version)
+            env = gym.make(HIGHWAY_IDS[version], render_mode="rgb_array" if self._render else None)
         else:
             import importlib
 
-            module = importlib.import_module(_FOOTBALL_MODULES[scenario])
+            from envs.versions import football_module_name
+
+            module = importlib.import_module(football_module_name(scenario, version))
             kwargs: dict[str, Any] = {"opponent_difficulty": self.config.opponent_difficulty}
             if scenario == "grf-5v5":
                 kwargs["opponent"] = "agents" if self.config.opponent == "policy" else "builtin_ai"
             env = module.parallel_env(**kwargs)
-        self._envs[scenario] = env
+        self._envs[(scenario, version)] = env
         return env
 
     def _run_highway(self, job: EpisodeJob, policy, hook: StepHook | None) -> EpisodeRecord:
-        env = self._env("highway")
+        env = self._env("highway", self._version(policy))
         observation, _ = env.reset(seed=job.env_seed, options={"style": np.asarray(job.style, dtype=np.float32)})
         if hook:
             hook(env, 0)
@@ -183,7 +191,7 @@ class EpisodeRunner:
         return EpisodeRecord(job, steps, not done, stats)
 
     def _run_football(self, job: EpisodeJob, policy, hook: StepHook | None) -> EpisodeRecord:
-        env = self._env(job.scenario)
+        env = self._env(job.scenario, self._version(policy))
         style = np.asarray(job.style, dtype=np.float32)
         # 5v5 against the policy: team_1's style is drawn by the env from the reset seed.
         observations, _ = env.reset(seed=job.env_seed, options={"styles": {OUR_TEAM: style}})

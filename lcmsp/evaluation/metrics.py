@@ -41,7 +41,8 @@ INDICATORS: dict[str, dict[str, Indicator]] = {
     "highway": {
         "speed": Indicator("average_speed_mps", "speed value", "m/s"),
         "ttc": Indicator("average_ttc_s", "TTC value", "s"),
-        "change_lane": Indicator("lane_change_action_ratio", "change action ratio", "%", _PERCENT),
+        # Completed changes, the Change Lane criterion (envs/highway/metrics.py); Table 3 counts commands.
+        "change_lane": Indicator("lane_changes_per_min", "lane changes per minute", "/min"),
         "lane_left": Indicator("share_left", "in left lane ratio", "%", _PERCENT),
         "lane_middle": Indicator("share_middle", "in middle lanes ratio", "%", _PERCENT),
         "lane_right": Indicator("share_right", "in right lane ratio", "%", _PERCENT),

@@ -25,7 +25,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from envs.styles import get_spec
-from lcmsp.evaluation import alignment, execution, plots, style_eval
+from lcmsp.evaluation import alignment, controllability, execution, plots, style_eval
 from lcmsp.evaluation.alignment import TranslationRecord
 from lcmsp.evaluation.episodes import EpisodeRecord
 from lcmsp.evaluation.metrics import TACTIC_METRICS
@@ -228,6 +228,22 @@ def build_tables(results: Results) -> list[Table]:
             "Baseline Float 0.5 with non-exclusive options on; one parameter at 0 or 1, or one option group reduced to "
             "one option. Means over episodes (*_std: std over seeds).",
             extremes, shown, plot="extremes"))
+    control = controllability.analyse(episodes)
+    if control:
+        shown = {"parameter": _col("parameter"), "indicator": _col("indicator"), "paper's direction": _col("direction")}
+        for value in sorted({v for r in control for v in r.settings}):
+            shown[f"at {value:g}"] = (lambda v: lambda row: (f"{row[f'mean_at_{v:g}']:.3g} ± {row[f'std_at_{v:g}']:.2g}"
+                                                             if f"mean_at_{v:g}" in row else "/"))(value)
+        shown.update({"Spearman ρ [95% CI]": lambda row: f"{row['rho']:.2f} [{row['rho_low']:.2f}, {row['rho_high']:.2f}]",
+                      "difference (needed)": lambda row: f"{row['difference']:.3g} ({row['needed']:.3g})",
+                      "responds": lambda row: "yes" if row["responds"] else "no"})
+        tables.append(Table(
+            "controllability", f"Controllability per style parameter ({controllability.summary_line(control)})",
+            "Each parameter at each setting (a Bool option on against its group off), the others drawn at random "
+            "per episode. Spearman ρ of setting and indicator over episodes, signed by the paper's direction, with a "
+            "bootstrap 95% interval; a parameter responds when the interval is above 0 and the extreme settings "
+            "differ by at least the needed gap.",
+            [r.row() for r in control], shown))
     sweep = style_eval.sweep_rows(episodes)
     if sweep:
         tables.append(Table(

@@ -11,6 +11,7 @@
 | ``combinations`` | every labelled target at its full style | Table 11 |
 | ``extremes`` | one parameter at an extreme from the baseline | Table 12 |
 | ``sweep`` | Float parameters from 0 to 1 | Figure 13 |
+| ``controllability`` | every parameter at each setting, the rest random | which styles act |
 | ``replay`` | one episode, recorded | Figure 6 |
 
 ``lcmsp compare`` is ``execution`` (or ``alignment`` with no episodes) for
@@ -28,7 +29,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from envs.styles import get_spec
-from lcmsp.evaluation import execution, style_eval
+from lcmsp.evaluation import controllability, execution, style_eval
 from lcmsp.evaluation.alignment import TranslationRecord, translate_instructions
 from lcmsp.evaluation.episodes import EpisodeJob, EpisodeRunner, RunConfig, episode_seed
 from lcmsp.evaluation.report import Results, save_results, write_report
@@ -36,7 +37,7 @@ from lcmsp.evaluation.workers import run_jobs
 from lcmsp.instructions import ABSTRACT, LOW_LEVEL_SCENARIOS, Instruction, load_instructions, split
 
 TRANSLATION_STUDIES = ("alignment", "execution")
-STYLE_STUDIES = ("indicators", "combinations", "extremes", "sweep")
+STYLE_STUDIES = ("indicators", "combinations", "extremes", "sweep", "controllability")
 STUDIES = (*TRANSLATION_STUDIES, *STYLE_STUDIES, "replay")
 
 
@@ -67,7 +68,7 @@ class StudyConfig:
     """Episodes per instruction / setting / target and seed; 0 in a translation study skips playing."""
     seeds: Sequence[int] = (0,)
     params: Sequence[str] | None = None
-    """Style parameters for indicators / sweep (default: all that apply)."""
+    """Style parameters for indicators / sweep / controllability (default: all that apply)."""
     step: float = 0.05
     """Sweep step."""
     run: RunConfig = field(default_factory=RunConfig)
@@ -213,6 +214,8 @@ def _style_jobs(config: StudyConfig) -> list[EpisodeJob]:
     if config.study == "combinations":
         instructions = load_instructions(config.scenario, path=config.instructions_path)
         return style_eval.combination_jobs(config.scenario, instructions, config.episodes, config.seeds)
+    if config.study == "controllability":
+        return controllability.controllability_jobs(config.scenario, config.episodes, config.seeds, config.params)
     if config.study == "extremes":
         return style_eval.extreme_jobs(config.scenario, config.episodes, config.seeds)
     return style_eval.sweep_jobs(config.scenario, config.episodes, config.seeds, config.params, config.step)

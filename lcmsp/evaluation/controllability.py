@@ -1,0 +1,249 @@
+"""Controllability: does each style parameter move its own indicator, in the paper's direction, by enough?
+
+For every style parameter of a scenario, episodes are played at each of its
+settings (Float: 0, 0.5, 1; a Bool option: on, with the rest of its group
+off, against the whole group off), every other parameter drawn per episode
+by the training style generator, as Table 3 does. The parameter's own
+indicator (:data:`RESPONSES`) is read from each episode and the parameter
+**responds** when both hold:
+
+* the Spearman rank correlation between setting and indicator over episodes,
+  signed by the paper's direction, has a bootstrap 95% interval above 0;
+* the extreme settings' mean indicators differ, in that direction, by at
+  least ``needed``: the gap the Table 10 criteria put between the extreme
+  levels (highway), half of the episodes meeting the option's criterion
+  (single- and two-player Bool options), or any difference (5v5, which has no
+  criteria; D.1 judges it by in-game metrics).
+
+The fraction of parameters that respond is the scenario's controllability
+score (``benchmarks/controllability.py`` prints it as a RESULT line).
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import dataclass
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+
+from envs.styles import StyleGenerator, StyleKind, StyleSpec, get_spec
+from lcmsp.evaluation.episodes import EpisodeJob, EpisodeRecord, episode_seed
+from lcmsp.evaluation.metrics import flat_metrics
+
+CONTROLLABILITY = "controllability"
+FLOAT_SETTINGS = (0.0, 0.5, 1.0)
+BOOL_SETTINGS = (0.0, 1.0)
+MEETS = "meets"
+"""Indicator name of "the episode met this option's Table 10 criterion" (0 or 1)."""
+
+
+@dataclass(frozen=True)
+class Response:
+    """How a style parameter should act on its indicator."""
+
+    metric: str
+    """Key of :func:`~lcmsp.evaluation.metrics.flat_metrics`, or :data:`MEETS`."""
+    direction: int
+    """+1: the indicator rises with the setting (the paper's direction); -1: it falls."""
+    needed: float
+    """Least difference between the extreme settings' means, in the direction, that counts."""
+
+
+def _meets(needed: float = 0.5) -> Response:
+    return Response(MEETS, +1, needed)
+
+
+_SMALL_SHARED = {
+    "shot_goal_area": _meets(), "shot_penalty_area": _meets(), "move_run": _meets(), "move_dribble": _meets(),
+}
+RESPONSES: dict[str, dict[str, Response]] = {
+    # Needed gaps from envs/highway/metrics.py's Table 10 ranges: speed high starts at 27.5 m/s and low ends at
+    # 22.5; TTC 8.5 against 7.5 s; lane changes 6 against 1.5 per minute; a lane group's criterion share
+    # (0.5 for one lane, 0.75 for the two middle ones) less its share of the road (0.25, 0.5).
+    "highway": {
+        "speed": Response("average_speed_mps", +1, 5.0),
+        "ttc": Response("average_ttc_s", +1, 1.0),
+        "change_lane": Response("lane_changes_per_min", +1, 4.5),
+        "lane_left": Response("share_left", +1, 0.25),
+        "lane_middle": Response("share_middle", +1, 0.25),
+        "lane_right": Response("share_right", +1, 0.25),
+    },
+    "grf-single-player": {
+        **{f"area_x_{area}": _meets() for area in ("front", "middle", "back")},
+        **{f"area_y_{area}": _meets() for area in ("left", "centre", "right")},
+        **_SMALL_SHARED,
+    },
+    "grf-two-player": {
+        "hold_ball": _meets(), "pass": _meets(),
+        **{f"formation_{kind}": _meets() for kind in ("retreat", "balanced", "press")},
+        **_SMALL_SHARED,
+    },
+    # Table 12's directions; lose_goal weights the penalty for a goal conceded, so it lowers goals conceded.
+    "grf-5v5": {
+        "win": Response("win", +1, 0.0),
+        "goal": Response("score", +1, 0.0),
+        "lose_goal": Response("goals_conceded", -1, 0.0),
+        "hold_ball": Response("hold_ball", +1, 0.0),
+        "get_possession": Response("possession_won", +1, 0.0),
+        "formation": Response("formation", +1, 0.0),
+        "spacing": Response("spacing", +1, 0.0),
+        "pass": Response("passes", +1, 0.0),
+        "shot_goal_area": Response("goal_area_shots", +1, 0.0),
+        "shot_penalty_area": Response("penalty_area_shots", +1, 0.0),
+        "move_run": Response("run_ratio", +1, 0.0),
+        "move_dribble": Response("dribble_ratio", +1, 0.0),
+        "move_sprint": Response("sprint_ratio", +1, 0.0),
+    },
+}
+"""Scenario -> style parameter -> its indicator, the paper's direction and the gap that counts."""
+
+
+def response(scenario: str, param: str) -> Response:
+    """The :class:`Response` of one parameter; unknown names raise, naming the known ones."""
+    get_spec(scenario).param(param)
+    return RESPONSES[scenario][param]
+
+
+def setting_style(spec: StyleSpec, drawn: np.ndarray, name: str, value: float) -> np.ndarray:
+    """``drawn`` with ``name`` at ``value``; a Bool option's whole group is off first (on: only it)."""
+    style = np.array(drawn, dtype=np.float32)
+    param = spec.param(name)
+    if param.kind is StyleKind.BOOL:
+        for option in spec.group_of(name).options:
+            style[spec.index(option)] = 0.0
+    style[spec.index(name)] = value
+    return spec.validate(style)
+
+
+def controllability_jobs(scenario: str, episodes: int, seeds: Sequence[int], params: Sequence[str] | None = None,
+                         first_index: int = 0) -> list[EpisodeJob]:
+    """Every parameter at each of its settings, ``episodes`` per seed, the other parameters drawn at random."""
+    if episodes < 1:
+        raise ValueError(f"episodes must be at least 1, got {episodes}")
+    if not seeds:
+        raise ValueError("give at least one seed")
+    spec = get_spec(scenario)
+    names = list(params) if params else list(spec.names)
+    jobs = []
+    for name in names:
+        response(scenario, name)
+        settings = FLOAT_SETTINGS if spec.param(name).kind is StyleKind.FLOAT else BOOL_SETTINGS
+        for value in settings:
+            key = f"{CONTROLLABILITY}:{name}:{value}"
+            for seed in seeds:
+                for episode in range(episodes):
+                    env_seed = episode_seed(seed, key, episode)
+                    drawn = StyleGenerator(spec, seed=env_seed).sample()
+                    jobs.append(EpisodeJob(
+                        index=first_index + len(jobs), scenario=scenario, study=CONTROLLABILITY,
+                        style=tuple(float(v) for v in setting_style(spec, drawn, name, value)), seed=int(seed),
+                        episode=episode, env_seed=env_seed, tags={"param": name, "value": value},
+                    ))
+    return jobs
+
+
+def indicator_value(scenario: str, param: str, stats: Mapping[str, Any]) -> float:
+    """One episode's indicator of ``param``."""
+    metric = response(scenario, param).metric
+    if metric == MEETS:
+        from envs.football.metrics import TeamStats
+        from envs.football.success import meets
+
+        return float(meets(param, TeamStats(**stats)))
+    return float(flat_metrics(scenario, stats)[metric])
+
+
+def spearman(x: np.ndarray, y: np.ndarray) -> float:
+    """Spearman's rank correlation (average ranks for ties); 0 when either side is constant."""
+    from scipy.stats import rankdata
+
+    rx, ry = rankdata(x), rankdata(y)
+    sx, sy = rx.std(), ry.std()
+    if sx == 0 or sy == 0:
+        return 0.0
+    return float(((rx - rx.mean()) * (ry - ry.mean())).mean() / (sx * sy))
+
+
+def bootstrap_interval(x: np.ndarray, y: np.ndarray, samples: int = 2000, seed: int = 0,
+                       level: float = 0.95) -> tuple[float, float]:
+    """A percentile bootstrap interval of :func:`spearman`, resampling episodes with replacement."""
+    rng = np.random.default_rng(seed)
+    n = len(x)
+    draws = np.array([spearman(x[i], y[i]) for i in (rng.integers(0, n, n) for _ in range(samples))])
+    tail = (1.0 - level) / 2.0 * 100.0
+    return float(np.percentile(draws, tail)), float(np.percentile(draws, 100.0 - tail))
+
+
+@dataclass
+class ParamResult:
+    """One parameter's controllability."""
+
+    scenario: str
+    parameter: str
+    indicator: str
+    direction: int
+    needed: float
+    settings: dict[float, tuple[float, float, int]]
+    """Setting -> (mean, std, episodes) of the indicator."""
+    rho: float
+    """Spearman correlation of setting and indicator, signed by ``direction``."""
+    rho_low: float
+    rho_high: float
+    difference: float
+    """Mean at the highest setting minus at the lowest, signed by ``direction``."""
+
+    @property
+    def responds(self) -> bool:
+        return self.rho_low > 0.0 and self.difference >= self.needed and self.difference > 0.0
+
+    def row(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"scenario": self.scenario, "parameter": self.parameter, "indicator": self.indicator,
+                               "direction": "rises" if self.direction > 0 else "falls", "needed": self.needed}
+        for value, (mean, std, count) in sorted(self.settings.items()):
+            out[f"mean_at_{value:g}"] = mean
+            out[f"std_at_{value:g}"] = std
+            out[f"episodes_at_{value:g}"] = count
+        out.update({"rho": self.rho, "rho_low": self.rho_low, "rho_high": self.rho_high,
+                    "difference": self.difference, "responds": self.responds})
+        return out
+
+
+def analyse(records: Iterable[EpisodeRecord], samples: int = 2000) -> list[ParamResult]:
+    """Each parameter's result, from the controllability episodes among ``records``, in spec order."""
+    pairs: dict[tuple[str, str], list[tuple[float, float]]] = defaultdict(list)
+    for record in records:
+        if record.job.study != CONTROLLABILITY:
+            continue
+        name = record.job.tags["param"]
+        value = float(record.job.tags["value"])
+        pairs[(record.job.scenario, name)].append((value, indicator_value(record.job.scenario, name, record.stats)))
+    results = []
+    for (scenario, name), values in pairs.items():
+        spec_response = response(scenario, name)
+        x = np.array([v for v, _ in values])
+        y = np.array([m for _, m in values]) * spec_response.direction
+        settings = {}
+        for value in sorted(set(x.tolist())):
+            chosen = y[x == value] * spec_response.direction
+            settings[value] = (float(chosen.mean()), float(chosen.std(ddof=1)) if chosen.size > 1 else 0.0,
+                               int(chosen.size))
+        low, high = min(settings), max(settings)
+        low_ci, high_ci = bootstrap_interval(x, y, samples) if len(set(x.tolist())) > 1 else (0.0, 0.0)
+        results.append(ParamResult(
+            scenario=scenario, parameter=name, indicator=spec_response.metric, direction=spec_response.direction,
+            needed=spec_response.needed, settings=settings, rho=spearman(x, y), rho_low=low_ci, rho_high=high_ci,
+            difference=spec_response.direction * (settings[high][0] - settings[low][0]),
+        ))
+    order = {name: i for scenario in {r.scenario for r in results} for i, name in enumerate(get_spec(scenario).names)}
+    return sorted(results, key=lambda r: (r.scenario, order[r.parameter]))
+
+
+def score(results: Sequence[ParamResult]) -> tuple[int, int]:
+    """(parameters that respond, parameters measured)."""
+    return sum(r.responds for r in results), len(results)
+
+
+def summary_line(results: Sequence[ParamResult]) -> str:
+    k, n = score(results)
+    return f"controllable styles: {k} / {n}"
