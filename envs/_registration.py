@@ -10,6 +10,8 @@ _GYMNASIUM_IDS: dict[str, dict] = {
     # Single-agent views of the football scenarios: one agent controls team_0 (envs/football/single_agent.py).
     "lcmsp/GRFSinglePlayer-v0": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_single_player_v0"}},
     "lcmsp/GRFTwoPlayer-v0": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_two_player_v0"}},
+    "lcmsp/GRFSinglePlayer-v1": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_single_player_v1"}},
+    "lcmsp/GRFTwoPlayer-v1": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_two_player_v1"}},
     "lcmsp/GRF5v5-v0": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_5v5_v0"}},
 }
 

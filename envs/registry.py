@@ -34,7 +34,8 @@ from gymnasium import spaces
 from pettingzoo import AECEnv, ParallelEnv
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 
-FOOTBALL_ENVS: tuple[str, ...] = ("grf_single_player_v0", "grf_two_player_v0", "grf_5v5_v0")
+FOOTBALL_ENVS: tuple[str, ...] = ("grf_single_player_v0", "grf_two_player_v0", "grf_5v5_v0", "grf_single_player_v1",
+                                   "grf_two_player_v1")
 # The order of the flat observation; the mask comes last so a model can slice it off the end.
 FLAT_KEYS: tuple[str, ...] = ("observation", "style", "action_mask")
 

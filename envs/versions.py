@@ -10,8 +10,8 @@ from __future__ import annotations
 
 ENV_VERSIONS: dict[str, tuple[int, ...]] = {
     "highway": (0, 1),
-    "grf-single-player": (0,),
-    "grf-two-player": (0,),
+    "grf-single-player": (0, 1),
+    "grf-two-player": (0, 1),
     "grf-5v5": (0,),
 }
 """Scenario -> the env versions that exist."""

@@ -51,6 +51,11 @@ class StepEvents:
     spacing: float = 0.0
     match_over: bool = False
     result: int = 0  # at match end: 1 win, 0 draw, -1 loss
+    steps_left: int = 0  # steps of the episode left after this one
+    in_possession: bool = False  # the team touched the ball last (also while its own pass is in flight)
+    flight_move: str | None = None  # while the team's own pass or shot is in flight: how its carrier last moved
+    prev_mean_x: float = 0.0  # the outfield mean position one step before (the first step: this step's)
+    prev_mean_y: float = 0.0
 
 
 @dataclass
@@ -73,15 +78,22 @@ class EventDetector:
         self._release: list[_Release | None] = [None, None]
         self._last_shot_zone: list[str | None] = [None, None]
         self._prev: list[TeamView] | None = None
+        self._prev_means: list[tuple[float, float] | None] = [None, None]
+        self._last_move: list[str | None] = [None, None]
 
     def step(self, views: list[TeamView], match_over: bool) -> list[StepEvents]:
         """Events of the step that produced ``views`` (one per side); call once per env step, after reset with the first views."""
         prev = self._prev
         self._prev = views
         events = [self._team_basics(view, match_over) for view in views]
+        for side, event in enumerate(events):
+            before = self._prev_means[side] or (event.mean_x, event.mean_y)
+            event.prev_mean_x, event.prev_mean_y = before
+            self._prev_means[side] = (event.mean_x, event.mean_y)
         if prev is None:  # the episode's first observation: only remember who has the ball
             if views[0].owner != OWNER_NONE:
                 self._last_owner = (0 if views[0].owner == OWNER_OWN else 1, views[0].owner_player)
+            self._flight(events)
             return events
         for side in (0, 1):
             gained = views[side].score_own - prev[side].score_own
@@ -94,7 +106,19 @@ class EventDetector:
             if events[side].goals_for:
                 events[side].goal_shot_zone = self._last_shot_zone[side]
                 self._last_shot_zone = [None, None]
+        self._flight(events)
         return events
+
+    def _flight(self, events: list[StepEvents]) -> None:
+        """Possession by last touch, and the carrier's last move while the team's own ball is in flight."""
+        for side, event in enumerate(events):
+            event.in_possession = self._last_owner is not None and self._last_owner[0] == side
+            if event.carrier_move is not None:
+                self._last_move[side] = event.carrier_move
+            elif not event.in_possession:
+                self._last_move[side] = None
+            elif not event.holds_ball:
+                event.flight_move = self._last_move[side]
 
     def _team_basics(self, view: TeamView, match_over: bool) -> StepEvents:
         outfield = view.own_pos[1:]
@@ -105,6 +129,7 @@ class EventDetector:
             mean_y=float(y_sum) / len(outfield),
             spacing=self._spacing(view),
             match_over=match_over,
+            steps_left=view.steps_left,
         )
         if match_over:
             events.result = int(np.sign(view.score_own - view.score_opp))

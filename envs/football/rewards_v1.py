@@ -1,0 +1,119 @@
+"""Reward terms of ``grf_single_player_v1`` and ``grf_two_player_v1``: every asked behaviour pays.
+
+The v0 terms (:mod:`envs.football.rewards`) made the asked behaviour unprofitable in four
+ways (docs/results.md): a goal ends the episode and with it every per-step style term, so
+holding the ball beat scoring; a possession won paid +1 with no cost for losing it, worth
+100 steps of a style term; hold and move stopped paying while the team's own pass was in
+flight; and the area and formation terms paid nothing until the line was crossed. v1:
+
+| term | value per step | scale | weight |
+|---|---|---|---|
+| goal, lose_goal | as v0 (goals scored, conceded) | 0.1, -1 | basic |
+| get_possession | possessions won minus possessions lost | 0.1 | basic |
+| hold_ball (two-player) | 1 while the team touched the ball last (its pass in flight included) | 0.01 | w |
+| pass (two-player) | completed passes | 0.3 | w |
+| area_x_*, area_y_*, formation_* | 1 while the mean position is in the area, as v0 | 0.01 | w |
+| shaping_x_*, shaping_y_*, shaping_formation_* | ``γ Φ(s') − Φ(s)``, ``Φ = −d`` with ``d`` the distance of the mean position from the area over the pitch's length (x) or width (y); ``Φ = 0`` once the episode ends | 1 | w |
+| shot_goal_area, shot_penalty_area | a shot from the zone, plus on a goal whose last shot came from it ``(R · steps left + M) / scale`` | 0.2 | w |
+| move_run, move_dribble | 1 while the carrier moves that way, or while the team's own ball is in flight after it did | 0.01 | w |
+
+``R`` is the most the per-step terms can pay together in a step (one option of each per-step
+group, :func:`max_step_reward`) and ``M = 1`` a margin, so a goal from the asked zone is worth
+more than holding the ball, in the asked style, for the rest of the episode. The shaping terms
+are potential-based (Ng, Harada and Russell, 1999), so they guide toward the asked area without
+changing which policy is optimal; ``γ = SHAPING_GAMMA`` is the recipe's discount.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+from envs.football import pitch
+from envs.football.events import StepEvents
+from envs.football.rewards import FORMATION_RANGES, RewardTerm
+
+SHAPING_GAMMA = 0.995
+"""γ of the shaping terms; the v1 training recipe uses the same discount."""
+GOAL_MARGIN = 1.0
+"""``M``: what a goal from the asked zone is worth beyond the rest of the episode's per-step style reward."""
+PER_STEP_SCALE = 0.01
+"""Scale of every per-step style term (areas, formation, hold, move)."""
+PITCH_LENGTH, PITCH_WIDTH = 2.0, 0.84  # x in [-1, 1], y in [-0.42, 0.42]
+
+
+def _distance(value: float, bounds: tuple[float, float]) -> float:
+    low, high = bounds
+    return max(low - value, 0.0, value - high)
+
+
+def _shaping(axis: str, bounds: tuple[float, float], span: float) -> Callable[[StepEvents], float]:
+    def value(events: StepEvents) -> float:
+        before = getattr(events, f"prev_mean_{axis}")
+        after = getattr(events, f"mean_{axis}")
+        potential_before = -_distance(before, bounds) / span
+        potential_after = 0.0 if events.match_over else -_distance(after, bounds) / span
+        return SHAPING_GAMMA * potential_after - potential_before
+    return value
+
+
+def _in_range(value: float, bounds: tuple[float, float]) -> float:
+    low, high = bounds
+    return float(low <= value <= high)
+
+
+def _area_terms(prefix: str, axis: str, ranges: dict[str, tuple[float, float]], span: float,
+                param_prefix: str | None = None) -> list[RewardTerm]:
+    param_prefix = param_prefix or prefix
+    terms = []
+    for area, bounds in ranges.items():
+        param = f"{param_prefix}_{area}"
+        terms.append(RewardTerm(f"{prefix}_{area}", (lambda b: lambda e: _in_range(getattr(e, f"mean_{axis}"), b))(bounds),
+                                PER_STEP_SCALE, param))
+        terms.append(RewardTerm(f"shaping_{prefix.replace('area_', '')}_{area}", _shaping(axis, bounds, span), 1.0, param))
+    return terms
+
+
+def max_step_reward(groups_paid_per_step: int) -> float:
+    """``R``: one per-step option of each group at its scale (each group pays at most one option a step)."""
+    return groups_paid_per_step * PER_STEP_SCALE
+
+
+def _shot_term(zone: str, scale: float, step_reward: float) -> RewardTerm:
+    def value(events: StepEvents) -> float:
+        shot = float(events.shot_zone == zone)
+        scored = events.goals_for > 0 and events.goal_shot_zone == zone
+        bonus = (step_reward * events.steps_left + GOAL_MARGIN) / scale if scored else 0.0
+        return shot + bonus
+    return RewardTerm(f"shot_{zone}", value, scale, f"shot_{zone}")
+
+
+def _move_term(kind: str) -> RewardTerm:
+    return RewardTerm(f"move_{kind}", lambda e: float(e.carrier_move == kind or e.flight_move == kind),
+                      PER_STEP_SCALE, f"move_{kind}")
+
+
+_BASIC = (
+    RewardTerm("goal", lambda e: float(e.goals_for), 0.1),
+    RewardTerm("lose_goal", lambda e: float(e.goals_against), -1.0),
+    RewardTerm("get_possession", lambda e: float(e.possession_won) - float(e.possession_lost), 0.1),
+)
+_SHOT_SCALE = 0.2
+
+# Single-player: area x, area y and move type pay per step.
+TERMS_SINGLE_PLAYER_V1: tuple[RewardTerm, ...] = (
+    *_BASIC,
+    *_area_terms("area_x", "x", pitch.AREA_X_RANGES, PITCH_LENGTH),
+    *_area_terms("area_y", "y", pitch.AREA_Y_RANGES, PITCH_WIDTH),
+    *(_shot_term(zone, _SHOT_SCALE, max_step_reward(3)) for zone in ("goal_area", "penalty_area")),
+    *(_move_term(kind) for kind in ("run", "dribble")),
+)
+
+# Two-player: hold ball, formation and move type pay per step.
+TERMS_TWO_PLAYER_V1: tuple[RewardTerm, ...] = (
+    *_BASIC,
+    RewardTerm("hold_ball", lambda e: float(e.in_possession), PER_STEP_SCALE, "hold_ball"),
+    RewardTerm("pass", lambda e: float(e.pass_completed), 0.3, "pass"),
+    *_area_terms("formation", "x", FORMATION_RANGES, PITCH_LENGTH),
+    *(_shot_term(zone, _SHOT_SCALE, max_step_reward(3)) for zone in ("goal_area", "penalty_area")),
+    *(_move_term(kind) for kind in ("run", "dribble")),
+)

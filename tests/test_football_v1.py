@@ -1,0 +1,136 @@
+"""grf_single_player_v1 and grf_two_player_v1: their reward terms by hand, on crafted events and the real engine."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from envs.football.events import EventDetector, StepEvents
+from envs.football.features import FeatureEncoder, FeatureLayout
+from envs.football.rewards import RewardModel
+from envs.football.rewards_v1 import TERMS_SINGLE_PLAYER_V1, TERMS_TWO_PLAYER_V1
+from envs.football.team_view import team_view
+from envs.styles import GRF_SINGLE_PLAYER, GRF_TWO_PLAYER
+from tests.football_raw import raw_observation
+
+SINGLE = RewardModel(TERMS_SINGLE_PLAYER_V1, GRF_SINGLE_PLAYER)
+TWO = RewardModel(TERMS_TWO_PLAYER_V1, GRF_TWO_PLAYER)
+
+
+def term(model: RewardModel, spec, style: dict, events: StepEvents, name: str) -> float:
+    weights = model.weights(spec.to_vector(style, fill_neutral=True))[0]
+    return float((weights * model.values(events))[model.names.index(name)])
+
+
+def test_a_goal_from_the_asked_zone_outweighs_the_rest_of_the_episode_held_in_style():
+    goal = StepEvents(goals_for=1, goal_shot_zone="penalty_area", steps_left=300, match_over=True)
+    # R = 3 per-step groups x 0.01 = 0.03; 0.03 x 300 + 1 = 10.
+    assert term(SINGLE, GRF_SINGLE_PLAYER, {"shot_penalty_area": 1}, goal, "shot_penalty_area") == pytest.approx(10.0)
+    assert term(SINGLE, GRF_SINGLE_PLAYER, {"shot_goal_area": 1}, goal, "shot_goal_area") == 0.0
+    assert term(TWO, GRF_TWO_PLAYER, {"shot_penalty_area": 1}, goal, "shot_penalty_area") == pytest.approx(10.0)
+    late = StepEvents(goals_for=1, goal_shot_zone="goal_area", steps_left=0, match_over=True)
+    assert term(SINGLE, GRF_SINGLE_PLAYER, {"shot_goal_area": 1}, late, "shot_goal_area") == pytest.approx(1.0)
+    shot = StepEvents(shot_zone="goal_area")
+    assert term(SINGLE, GRF_SINGLE_PLAYER, {"shot_goal_area": 1}, shot, "shot_goal_area") == pytest.approx(0.2)
+    # Holding every per-step style for the 300 steps left pays at most 300 x 0.03 = 9 < 10.
+    assert 300 * 0.03 < 10.0
+
+
+def test_possession_is_paid_both_ways():
+    won, lost = StepEvents(possession_won=True), StepEvents(possession_lost=True)
+    assert term(SINGLE, GRF_SINGLE_PLAYER, {}, won, "get_possession") == pytest.approx(0.1)
+    assert term(SINGLE, GRF_SINGLE_PLAYER, {}, lost, "get_possession") == pytest.approx(-0.1)
+
+
+def test_area_shaping_is_the_discounted_potential_difference():
+    # Back third is x < -1/3. From x = 0.2 to x = 0.1: the distance falls from 0.5333 to 0.4333, over a length of 2.
+    step = StepEvents(mean_x=0.1, prev_mean_x=0.2)
+    expected = 0.995 * (-0.4333333 / 2.0) - (-0.5333333 / 2.0)
+    assert term(SINGLE, GRF_SINGLE_PLAYER, {"area_x_back": 1}, step, "shaping_x_back") == pytest.approx(expected)
+    assert term(SINGLE, GRF_SINGLE_PLAYER, {}, step, "shaping_x_back") == 0.0
+    inside = StepEvents(mean_x=-0.5, prev_mean_x=-0.6)
+    assert term(SINGLE, GRF_SINGLE_PLAYER, {"area_x_back": 1}, inside, "shaping_x_back") == 0.0
+    ended = StepEvents(mean_x=0.1, prev_mean_x=0.2, match_over=True)
+    assert term(SINGLE, GRF_SINGLE_PLAYER, {"area_x_back": 1}, ended, "shaping_x_back") == pytest.approx(0.5333333 / 2)
+    # Area y: the left channel ends at y = -0.14; the pitch is 0.84 wide.
+    across = StepEvents(mean_y=0.0, prev_mean_y=0.0)
+    assert term(SINGLE, GRF_SINGLE_PLAYER, {"area_y_left": 1}, across, "shaping_y_left") == pytest.approx(
+        (1 - 0.995) * 0.14 / 0.84)
+    press = StepEvents(mean_x=0.3, prev_mean_x=0.0)
+    assert term(TWO, GRF_TWO_PLAYER, {"formation_press": 1}, press, "shaping_formation_press") == pytest.approx(
+        0.995 * (-(1 / 3 - 0.3) / 2) + (1 / 3) / 2)
+
+
+LEFT = [(-1.0, 0.0), (0.0, 0.0), (0.2, 0.05)]
+RIGHT = [(1.0, 0.0), (0.5, 0.0), (0.6, 0.05)]
+
+
+def _events(raws):
+    encoder = FeatureEncoder(FeatureLayout(3, 3), 400)
+    detector = EventDetector(encoder.spacing)
+    out = [detector.step([team_view(raws[0], 0), team_view(raws[0], 1)], match_over=False)]
+    return out + [detector.step([team_view(raw, 0), team_view(raw, 1)], match_over=False) for raw in raws[1:]]
+
+
+def test_hold_and_move_keep_paying_while_our_own_pass_is_in_flight():
+    running = [[0] * 10 for _ in range(2)]
+    running[0][0] = 1  # player 1 moves (a direction held), no sprint or dribble: a run
+    raws = [
+        raw_observation(LEFT, RIGHT, owned_team=0, owned_player=1, left_sticky=running),
+        raw_observation(LEFT, RIGHT, ball=(0.1, 0.02, 0.1), ball_direction=(0.02, 0.005, 0), owned_team=-1),
+        raw_observation(LEFT, RIGHT, ball=(0.2, 0.05, 0.1), owned_team=0, owned_player=2),
+    ]
+    events = _events(raws)
+    carried, flight, received = (step[0] for step in events)
+    assert carried.carrier_move == "run" and carried.in_possession
+    assert flight.in_possession and not flight.holds_ball and flight.flight_move == "run"
+    assert term(TWO, GRF_TWO_PLAYER, {"hold_ball": 1}, flight, "hold_ball") == pytest.approx(0.01)
+    assert term(TWO, GRF_TWO_PLAYER, {"move_run": 1}, flight, "move_run") == pytest.approx(0.01)
+    assert received.pass_completed and received.in_possession
+    assert not events[1][1].in_possession  # the other team never touched it
+
+
+def test_an_interception_ends_our_possession_and_its_pay():
+    raws = [
+        raw_observation(LEFT, RIGHT, owned_team=0, owned_player=1),
+        raw_observation(LEFT, RIGHT, ball=(0.3, 0.0, 0.1), ball_direction=(0.02, 0, 0), owned_team=-1),
+        raw_observation(LEFT, RIGHT, ball=(0.5, 0.0, 0.1), owned_team=1, owned_player=1),
+    ]
+    ours, theirs = _events(raws)[-1]
+    assert not ours.in_possession and ours.possession_lost and theirs.in_possession
+    assert term(TWO, GRF_TWO_PLAYER, {"hold_ball": 1}, ours, "hold_ball") == 0.0
+    assert term(TWO, GRF_TWO_PLAYER, {}, ours, "get_possession") == pytest.approx(-0.1)
+
+
+@pytest.mark.parametrize("module_name", ["grf_single_player_v1", "grf_two_player_v1"])
+def test_v1_envs_pass_the_parallel_api_test_and_name_every_term(module_name):
+    import importlib
+
+    from pettingzoo.test import parallel_api_test
+
+    module = importlib.import_module(f"envs.football.{module_name}")
+    env = module.parallel_env()
+    parallel_api_test(env, num_cycles=30)
+    observations, _ = env.reset(seed=3)
+    _, _, _, _, infos = env.step({agent: 0 for agent in env.agents})
+    names = set(next(iter(infos.values()))["reward_terms"])
+    assert {"get_possession", "shot_goal_area", "move_run"} <= names
+    assert any(name.startswith("shaping_") for name in names)
+    env.close()
+
+
+def test_trainer_trains_a_v1_football_scenario_for_one_update(tmp_path):
+    from marl.config import TrainConfig
+    from marl.trainer import Trainer
+
+    config = TrainConfig.for_scenario(
+        "grf-single-player", updates=1, env_version=1,
+        **{"critic.per_term": True, "rollout.num_workers": 0, "rollout.envs_per_worker": 1,
+           "rollout.trajectory_length": 16, "rollout.batch_size": 16, "network.hidden": 16, "network.style_hidden": 8})
+    trainer = Trainer(config, tmp_path, tensorboard=False)
+    try:
+        trainer.run(progress=False)
+        assert trainer.net.value_terms == tuple(t.name for t in TERMS_SINGLE_PLAYER_V1)
+    finally:
+        trainer.close()
+    assert np.isfinite(trainer.history[-1].loss.value_loss)
