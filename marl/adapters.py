@@ -40,6 +40,7 @@ class EpisodeSummary:
     term_returns: dict[str, dict[str, float]]  # team -> term -> summed weighted reward (mean over players)
     metrics: dict[str, dict[str, float]]  # team -> episode metrics
     result: dict[str, int] = field(default_factory=dict)  # team -> +1 / 0 / -1 (football)
+    records: dict[str, dict] = field(default_factory=dict)  # team -> the env's episode record (what criteria judge)
 
 
 @dataclass
@@ -97,7 +98,8 @@ class HighwayAdapter:
         summary = None
         if done:
             summary = EpisodeSummary(mode="agents", steps=self._steps, style={"ego": self.env.style},
-                                     term_returns={"ego": dict(self._terms)}, metrics={"ego": info["episode_metrics"]})
+                                     term_returns={"ego": dict(self._terms)}, metrics={"ego": info["episode_metrics"]},
+                                     records={"ego": info["episode_metrics"]})
         terms = np.array([[info["reward_terms"][name] for name in self.term_names]], dtype=np.float32)
         return StepResult(arrays, np.array([reward], dtype=np.float32), terms, done, bool(truncated and not terminated),
                           arrays if truncated and not terminated else None, summary)
@@ -207,6 +209,7 @@ class FootballAdapter:
                 style={team: self.env.style(f"{team}_player_0") for team in self.env.teams},
                 term_returns=self._terms, metrics=metrics,
                 result={team: int(np.sign(m["score"] - m["goals_conceded"])) for team, m in metrics.items()},
+                records={team: self.env.team_stats(team).to_json() for team in metrics},
             )
             self._obs = {}
         truncated = done and any(truncations.values()) and not any(terminations.values())

@@ -185,6 +185,9 @@ class TrainConfig:
         if self.critic.advantage_norm not in ADVANTAGE_NORMS:
             raise ValueError(f"critic.advantage_norm must be one of {', '.join(ADVANTAGE_NORMS)}, "
                              f"got {self.critic.advantage_norm!r}")
+        if self.styles.adaptive_share > 0.0 and self.scenario == "grf-5v5":
+            raise ValueError("styles.adaptive_share needs success criteria, which grf-5v5 has none of (paper D.1); "
+                             "use styles.eval_share")
         shares = (self.styles.eval_share, self.styles.adaptive_share)
         if min(shares) < 0.0 or sum(shares) > 1.0:
             raise ValueError(f"styles.eval_share and styles.adaptive_share must be >= 0 with a sum of at most 1, "

@@ -36,6 +36,7 @@ from envs.styles import StyleGenerator
 from marl.adapters import EpisodeSummary, SlotArrays, make_adapter
 from marl.networks import StyleActorCritic
 from marl.ppo import Batch, gae
+from marl.style_sampling import lagging_style
 
 SELF = "self"  # the learner plays every live slot (and learns from all of them)
 _STYLE_STREAM = 0x57AB  # the style mixture's random stream, apart from the episode's own seed
@@ -62,16 +63,20 @@ class ChunkPart:
 class EnvGroup:
     """The envs of one worker, the networks that act in them, and the commands they answer.
 
-    ``env_kwargs`` go to the envs, except two that are the worker's:
-    ``env_version`` (which version of the scenario's env to build) and
+    ``env_kwargs`` go to the envs, except three that are the worker's:
+    ``env_version`` (which version of the scenario's env to build),
     ``style_eval_share`` (the share of new episodes whose style the worker draws
-    evaluation-like, :meth:`envs.styles.StyleGenerator.sample_eval_like`; the
-    others keep the env's own uniform draw).
+    evaluation-like, :meth:`envs.styles.StyleGenerator.sample_eval_like`) and
+    ``style_adaptive_share`` (the share drawn by the learner's lag weights,
+    :func:`marl.style_sampling.lagging_style`); the others keep the env's own
+    uniform draw.
     """
 
     def __init__(self, scenario: str, n_envs: int, env_kwargs: dict, run_seed: int = 0, env_offset: int = 0) -> None:
         env_kwargs = dict(env_kwargs)
         self.eval_share = float(env_kwargs.pop("style_eval_share", 0.0))
+        self.adaptive_share = float(env_kwargs.pop("style_adaptive_share", 0.0))
+        self._style_weights: dict[str, float] | None = None
         self.adapters = [make_adapter(scenario, **env_kwargs) for _ in range(n_envs)]
         self.run_seed, self.env_offset = run_seed, env_offset
         probe = self.adapters[0]
@@ -95,11 +100,14 @@ class EnvGroup:
         seed = self._seed(env)
         adapter = self.adapters[env]
         styles = None
-        if self.eval_share > 0.0:
+        if self.eval_share > 0.0 or self.adaptive_share > 0.0:
             rng = np.random.default_rng([seed, _STYLE_STREAM])
-            if rng.random() < self.eval_share:
-                generator = StyleGenerator(adapter.spec, seed=rng)
+            draw = rng.random()
+            generator = StyleGenerator(adapter.spec, seed=rng)
+            if draw < self.eval_share:
                 styles = {team: generator.sample_eval_like() for team in adapter.teams}
+            elif draw < self.eval_share + self.adaptive_share and self._style_weights:
+                styles = {team: lagging_style(adapter.spec, generator, self._style_weights) for team in adapter.teams}
         return adapter.reset(seed, _mode_of(self.opponents[env]), styles)
 
     def start(self, boundary: int, restarts: int, opponents: list[str], pending: list[str]) -> None:
@@ -153,9 +161,14 @@ class EnvGroup:
 
     # ------------------------------------------------------------ collection
     def collect(self, meta: dict, version: int, weights: dict | None, opponent_weights: dict[str, dict],
-                length: int, gamma: float, lam: float, sample_seed: int, upcoming: list[list[str]]) -> ChunkPart:
-        """``length`` steps of every env; ``upcoming[e]`` are the opponents of env e's next new episodes, in order."""
+                length: int, gamma: float, lam: float, sample_seed: int, upcoming: list[list[str]],
+                style_weights: dict[str, float] | None = None) -> ChunkPart:
+        """``length`` steps of every env; ``upcoming[e]`` are the opponents of env e's next new episodes, in order.
+
+        ``style_weights``: the learner's lag weights for the adaptive share of new episodes' styles.
+        """
         self._load(meta, version, weights, opponent_weights)
+        self._style_weights = style_weights
         generator = torch.Generator().manual_seed(sample_seed)
         upcoming = [list(queue) for queue in upcoming]
         E, S = len(self.adapters), self.n_slots
@@ -425,7 +438,8 @@ class Collector:
         self._start_worker(worker)
 
     def collect(self, net: StyleActorCritic, length: int, gamma: float, lam: float, sample_seed: int,
-                snapshots: Mapping[str, dict], next_opponent: Callable[[], str], version: int = 0) -> Chunk:
+                snapshots: Mapping[str, dict], next_opponent: Callable[[], str], version: int = 0,
+                style_weights: dict[str, float] | None = None) -> Chunk:
         """``length`` steps of every env, acted by ``net``; its weights are resent when ``version`` changes.
 
         ``snapshots`` are the past opponents by name; ``next_opponent()`` draws the
@@ -447,7 +461,7 @@ class Collector:
             seed = int(np.random.SeedSequence([sample_seed, worker]).generate_state(1)[0])
             try:
                 self.workers[worker].send("collect", meta, version, send_weights, opponents, length, gamma, lam,
-                                          seed, [upcoming[e] for e in envs])
+                                          seed, [upcoming[e] for e in envs], style_weights)
             except WorkerFailure as error:
                 failed[worker] = error
                 continue

@@ -29,6 +29,7 @@ from marl.networks import StyleActorCritic
 from marl.ppo import Batch, LossStats, make_optimizer, ppo_update
 from marl.rollout import Collector
 from marl.selfplay import OpponentPool
+from marl.style_sampling import LagTracker
 
 
 @dataclass
@@ -70,6 +71,9 @@ class Trainer:
         self.run_dir = Path(run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
         saved = None
+        if not resume and (self.run_dir / CHECKPOINT).exists():
+            raise ValueError(f"{self.run_dir} already holds a run ({CHECKPOINT}); continue it with --resume, "
+                             "or give another --run-dir")
         if resume:
             if not (self.run_dir / CHECKPOINT).exists():
                 raise ValueError(f"--resume: no {CHECKPOINT} in {self.run_dir}; start without --resume")
@@ -84,6 +88,10 @@ class Trainer:
         worker_kwargs = {**self.env_kwargs, "env_version": config.env_version}
         if config.styles.eval_share > 0.0:
             worker_kwargs["style_eval_share"] = config.styles.eval_share
+        self.lags = None
+        if config.styles.adaptive_share > 0.0:
+            worker_kwargs["style_adaptive_share"] = config.styles.adaptive_share
+            self.lags = LagTracker(config.scenario)
         self.collector = Collector(config.scenario, config.rollout.num_workers, config.rollout.envs_per_worker,
                                    config.seed, worker_kwargs, config.rollout.step_timeout_s,
                                    config.rollout.backend, config.rollout.ray_address)
@@ -119,6 +127,7 @@ class Trainer:
             "torch_rng": torch.get_rng_state(),
             "numpy_rng": self.rng.bit_generator.state,
             "pool": self.pool.state_dict(),
+            "style_lags": None if self.lags is None else self.lags.state_dict(),
             "update": self.update,
             "env_steps": self.env_steps,
         }
@@ -134,6 +143,8 @@ class Trainer:
         torch.set_rng_state(saved["torch_rng"])
         self.rng.bit_generator.state = saved["numpy_rng"]
         self.pool.load_state_dict(saved["pool"])
+        if self.lags is not None and saved.get("style_lags"):
+            self.lags.load_state_dict(saved["style_lags"])
         self.update = int(saved["update"])
         self.env_steps = int(saved["env_steps"])
 
@@ -187,7 +198,8 @@ class Trainer:
         while transitions < config.rollout.batch_size:
             chunk = self.collector.collect(self.net, config.rollout.trajectory_length, config.ppo.gamma,
                                            config.ppo.gae_lambda, int(self.rng.integers(2**31)), self.pool.snapshots,
-                                           lambda: self.pool.sample(self.rng), version=self.update)
+                                           lambda: self.pool.sample(self.rng), version=self.update,
+                                           style_weights=None if self.lags is None else self.lags.weights())
             chunks.append(chunk)
             transitions += chunk.agent_steps
             env_steps += config.rollout.trajectory_length * self.collector.num_envs
@@ -217,6 +229,8 @@ class Trainer:
                 if isinstance(value, (int, float, bool)):
                     metrics.setdefault(name, []).append(float(value))
             style = summary.style[learner_team]
+            if self.lags is not None:
+                self.lags.record(style, summary.records[learner_team])
             for param, metric in STYLE_METRICS[self.config.scenario].items():
                 value = summary.metrics[learner_team].get(metric)
                 if value is not None:

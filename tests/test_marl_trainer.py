@@ -50,6 +50,15 @@ def test_resume_needs_a_checkpoint(tmp_path):
         Trainer(config, tmp_path, resume=True, tensorboard=False)
 
 
+def test_a_fresh_run_refuses_a_folder_holding_a_run(tmp_path):
+    _train(tmp_path, updates=1)
+    before = (tmp_path / "checkpoint.pt").read_bytes()
+    config = TrainConfig.for_scenario("grf-single-player", **SMALL)
+    with pytest.raises(ValueError, match="already holds a run .*--resume"):
+        Trainer(config, tmp_path, tensorboard=False)
+    assert (tmp_path / "checkpoint.pt").read_bytes() == before
+
+
 def test_worker_processes_give_the_same_experience_as_in_process_envs(tmp_path):
     local, _ = _train(tmp_path / "local", updates=1, workers=0)
     # Two workers with one env each are two envs: compare against two in-process envs... of one worker.

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from envs.styles import StyleGenerator, get_spec
 from marl.rollout import EnvGroup
@@ -46,3 +47,81 @@ def test_an_env_group_draws_eval_like_styles_for_the_share_it_is_given():
     half = styles(0.5)
     eval_like = np.isin(half[:, floats], [0.0, 0.5, 1.0]).all(axis=1)
     assert 0.25 < eval_like.mean() < 0.75
+
+
+def _highway_record(**fields):
+    base = dict(steps=400, average_speed_mps=25.0, average_ttc_s=8.0, lane_change_action_ratio=0.0,
+                lane_change_ratio=0.0, share_left=0.0, share_middle=1.0, share_right=0.0, crashed=False,
+                lane_changes_per_min=0.0)
+    return {**base, **fields}
+
+
+def test_lag_tracker_weights_the_settings_that_fail_their_criterion():
+    from marl.style_sampling import LagTracker
+
+    spec = get_spec("highway")
+    tracker = LagTracker("highway", decay=0.5, floor=0.05)
+    fast = spec.to_vector({"speed": 1.0, "change_lane": 0.0, "ttc": 0.3}, fill_neutral=True)
+    # 29 m/s meets speed=1 ("high": 27.5-32.5); no lane change meets change_lane=0; ttc 0.3 is no setting.
+    for _ in range(6):
+        tracker.record(fast, _highway_record(average_speed_mps=29.0))
+    slow = spec.to_vector({"speed": 0.0, "lane_left": 1}, fill_neutral=True)
+    for _ in range(6):
+        tracker.record(slow, _highway_record(average_speed_mps=29.0))  # too fast for speed=0, never in the left lane
+    assert tracker.success["speed=1"] == pytest.approx(1 - 0.5 ** 6)
+    assert tracker.success["change_lane=0"] == pytest.approx(1 - 0.5 ** 6)
+    assert tracker.success["speed=0"] == 0.0 and tracker.success["lane_left=1"] == 0.0
+    assert "ttc=0.3" not in tracker.success
+    weights = tracker.weights()
+    assert sum(weights.values()) == pytest.approx(1.0)
+    # failure + floor: 1.05 for an untried or failing setting, 0.05 + 0.5**6 for one that met it six times.
+    assert weights["speed=0"] / weights["speed=1"] == pytest.approx(1.05 / (0.05 + 0.5 ** 6))
+    # The slow style's neutral Floats were played too: TTC 8 s meets "mid", no lane change misses it.
+    assert tracker.success["ttc=0.5"] == pytest.approx(1 - 0.5 ** 6)
+    assert weights["change_lane=0.5"] == weights["speed=0"]
+
+
+def test_lagging_styles_play_the_drawn_setting_with_its_group_off_around_it():
+    from marl.style_sampling import lagging_style
+
+    spec = get_spec("grf-single-player")
+    generator = StyleGenerator(spec, seed=0)
+    for _ in range(20):
+        style = spec.to_dict(lagging_style(spec, generator, {"area_x_back=1": 1.0}))
+        assert style["area_x_back"] == 1.0 and style["area_x_front"] == style["area_x_middle"] == 0.0
+
+
+def test_adaptive_share_is_refused_where_there_are_no_criteria():
+    from marl.config import TrainConfig
+
+    with pytest.raises(ValueError, match="grf-5v5 has none"):
+        TrainConfig.for_scenario("grf-5v5", **{"styles.adaptive_share": 0.3})
+
+
+def test_a_run_with_the_adaptive_share_tracks_lags_and_resumes_them(tmp_path):
+    from marl.checkpoint import load_file
+    from marl.config import TrainConfig
+    from marl.trainer import Trainer
+
+    def config(updates):
+        return TrainConfig.for_scenario(
+            "highway", updates=updates, checkpoint_every=1, env_version=1,
+            **{"rollout.num_workers": 0, "rollout.envs_per_worker": 2, "rollout.trajectory_length": 64,
+               "rollout.batch_size": 256, "network.hidden": 16, "network.style_hidden": 8,
+               "styles.adaptive_share": 0.5, "styles.eval_share": 0.2})
+
+    trainer = Trainer(config(1), tmp_path, tensorboard=False)
+    try:
+        trainer.run(progress=False)
+        assert trainer.history[-1].episodes > 0
+        lags = trainer.lags.state_dict()
+    finally:
+        trainer.close()
+    # Every finished episode played one setting per Float near 0 / 0.5 / 1 and per option on.
+    assert sum(lags["episodes"].values()) >= trainer.history[-1].episodes
+    assert load_file(tmp_path / "checkpoint.pt")["style_lags"] == lags
+    resumed = Trainer(config(2), tmp_path, resume=True, tensorboard=False)
+    try:
+        assert resumed.lags.state_dict() == lags
+    finally:
+        resumed.close()
