@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from envs.football.events import EventDetector, StepEvents
 from envs.football.features import FeatureEncoder, FeatureLayout
 from envs.football.metrics import TeamStats
 from envs.football.rewards import TERMS_5V5, TERMS_SINGLE_PLAYER, TERMS_TWO_PLAYER, RewardModel
-from envs.football.success import episode_succeeded, meets
+from envs.football.success import CRITERIA, episode_succeeded, meets
 from envs.football.team_view import team_view
 from envs.styles import GRF_5V5, GRF_SINGLE_PLAYER, GRF_TWO_PLAYER
 from tests.football_raw import raw_observation
@@ -133,8 +135,12 @@ def test_formation_and_spacing_pull_both_ways_around_neutral():
     assert term(FIVE, {"formation": 1.0}, left, "formation") == pytest.approx(0.001 * 0.5)
     assert term(FIVE, {"formation": 0.0}, left, "formation") == pytest.approx(-0.001 * 0.5)
     assert term(FIVE, {"formation": 0.5}, left, "formation") == 0.0
-    spread = left.spacing - 0.35
+    # Outfield spacing by hand: the mean of the six pairwise distances, minus the 0.35 reference.
+    pairs = [(0.1, 0.2), (0.0, 0.2), (0.1, 0.0), (0.1, 0.4), (0.2, 0.2), (0.1, 0.2)]
+    spread = sum(math.hypot(dx, dy) for dx, dy in pairs) / 6 - 0.35
+    assert spread == pytest.approx(-0.109605, abs=1e-6)
     assert term(FIVE, {"spacing": 1.0}, left, "spacing") == pytest.approx(0.002 * spread)
+    assert term(FIVE, {"spacing": 0.0}, left, "spacing") == pytest.approx(-0.002 * spread)
 
 
 def test_small_scenario_area_and_formation_terms():
@@ -206,12 +212,23 @@ def test_instruction_succeeds_only_when_every_target_does():
         meets("speed", stats)
 
 
-def test_every_small_scenario_style_has_a_criterion_and_a_reward_term():
-    for spec, terms in ((GRF_SINGLE_PLAYER, TERMS_SINGLE_PLAYER), (GRF_TWO_PLAYER, TERMS_TWO_PLAYER)):
-        RewardModel(terms, spec)  # raises if a parameter has no term
-        for name in spec.names:
-            meets(name, TeamStats())  # raises if a parameter has no criterion
+# Table 10's meta-behaviours of each small scenario, as style parameters.
+TABLE_10 = {
+    "single": {"area_x_back", "area_x_middle", "area_x_front", "area_y_left", "area_y_centre", "area_y_right",
+               "shot_goal_area", "shot_penalty_area", "move_run", "move_dribble"},
+    "two": {"hold_ball", "pass", "formation_retreat", "formation_balanced", "formation_press", "shot_goal_area",
+            "shot_penalty_area", "move_run", "move_dribble"},
+}
 
+
+@pytest.mark.parametrize("key,spec,terms", [("single", GRF_SINGLE_PLAYER, TERMS_SINGLE_PLAYER),
+                                            ("two", GRF_TWO_PLAYER, TERMS_TWO_PLAYER)], ids=["single", "two"])
+def test_every_small_scenario_style_has_a_criterion_and_a_reward_term(key, spec, terms):
+    assert set(spec.names) == TABLE_10[key]
+    assert TABLE_10[key] <= set(CRITERIA)
+    styled = {term.name: term.style_param for term in terms if term.style_param}
+    assert set(styled.values()) == TABLE_10[key] and all(name == param for name, param in styled.items())
+    assert {term.name for term in terms if not term.style_param} == {"goal", "lose_goal", "get_possession"}
 
 
 def test_neutral_style_halves_float_terms_and_silences_directions_and_options():
@@ -243,12 +260,53 @@ SMALL_QUIET = {
 }
 
 
+# Table 5's scales in the small scenarios (the docstring of envs/football/rewards.py).
+SMALL_SCALES = {
+    **{f"area_{axis}_{area}": 0.01 for axis, areas in (("x", ("back", "middle", "front")), ("y", ("left", "centre", "right")))
+       for area in areas},
+    **{f"formation_{kind}": 0.01 for kind in ("retreat", "balanced", "press")},
+    "hold_ball": 0.01, "pass": 0.2, "shot_goal_area": 0.2, "shot_penalty_area": 0.2, "move_run": 0.01,
+    "move_dribble": 0.01,
+}
+
+
 @pytest.mark.parametrize("spec,terms", [(GRF_SINGLE_PLAYER, TERMS_SINGLE_PLAYER), (GRF_TWO_PLAYER, TERMS_TWO_PLAYER)],
                          ids=["single", "two"])
 def test_every_small_scenario_style_term_fires_only_when_switched_on(spec, terms):
     model = RewardModel(terms, spec)
     for name in spec.names:
-        scale = terms[model.names.index(name)].scale
+        scale = SMALL_SCALES[name]
         assert term(model, {name: 1}, SMALL_TRIGGERS[name], name) == pytest.approx(scale), name
         assert term(model, {name: 0}, SMALL_TRIGGERS[name], name) == 0.0, name
         assert term(model, {name: 1}, SMALL_QUIET[name], name) == 0.0, name
+
+
+# ------------------------------------------------------------ range boundaries
+# One rule (envs/football/pitch.py, docs/football.md): an inner boundary belongs to the range on its
+# +x / +y side; the pitch's edges are inside the outer ranges; off the pitch is in no range.
+THIRD, CHANNEL = 1.0 / 3.0, 0.42 / 3.0
+BOUNDARY_CASES = [  # (axis, value, the one range it lies in, or None)
+    ("x", -1.0, "back"), ("x", -THIRD - 1e-9, "back"), ("x", -THIRD, "middle"), ("x", THIRD - 1e-9, "middle"),
+    ("x", THIRD, "front"), ("x", 1.0, "front"), ("x", 1.0 + 1e-6, None), ("x", -1.0 - 1e-6, None),
+    ("y", -0.42, "left"), ("y", -CHANNEL - 1e-9, "left"), ("y", -CHANNEL, "centre"), ("y", CHANNEL - 1e-9, "centre"),
+    ("y", CHANNEL, "right"), ("y", 0.42, "right"), ("y", 0.42 + 1e-6, None),
+]
+AREAS = {"x": ("back", "middle", "front"), "y": ("left", "centre", "right")}
+FORMATION = {"back": "formation_retreat", "middle": "formation_balanced", "front": "formation_press"}
+
+
+@pytest.mark.parametrize("axis,value,inside", BOUNDARY_CASES, ids=lambda v: f"{v:.10g}" if isinstance(v, float) else str(v))
+def test_each_boundary_lies_in_one_range_for_rewards_and_criteria_alike(axis, value, inside):
+    single = RewardModel(TERMS_SINGLE_PLAYER, GRF_SINGLE_PLAYER)
+    two = RewardModel(TERMS_TWO_PLAYER, GRF_TWO_PLAYER)
+    events = StepEvents(**{f"mean_{axis}": value})
+    stats = stats_from([events] * 3)
+    for area in AREAS[axis]:
+        name = f"area_{axis}_{area}"
+        expected = area == inside
+        assert term(single, {name: 1}, events, name) == pytest.approx(0.01 if expected else 0.0), name
+        assert meets(name, stats) is expected, name
+        if axis == "x":
+            formation = FORMATION[area]
+            assert term(two, {formation: 1}, events, formation) == pytest.approx(0.01 if expected else 0.0), formation
+            assert meets(formation, stats) is expected, formation

@@ -20,6 +20,9 @@ the other, 0.5 is indifferent. Every term is shared by all players of a team
 | formation_{retreat,balanced,press} | two-player | 1 while the outfield mean x is in the back / middle / front third | 0.01 | w |
 | area_x_{back,middle,front} | single-player | 1 while the player's x is in that third | 0.01 | w |
 | area_y_{left,centre,right} | single-player | 1 while the player's y is in that channel | 0.01 | w |
+
+Thirds and channels follow ``pitch``'s boundary rule (an inner boundary
+belongs to the range on its +x / +y side), as do the success criteria.
 | shot_{goal_area,penalty_area} | all | shots from that zone; small scenarios add 5 x a goal whose last shot came from it | 0.1 (5v5), 0.2 | w |
 | move_{run,dribble,sprint} | all (sprint: 5v5) | 1 while the team's ball carrier moves that way | 0.001 (5v5), 0.01 | w |
 
@@ -52,9 +55,9 @@ class RewardTerm:
     centred: bool = False
 
 
-def _in_range(value: float, bounds: tuple[float, float]) -> float:
-    low, high = bounds
-    return float(low <= value <= high)
+def _in_area(attribute: str, area_of: Callable[[float], str | None], area: str) -> Callable[[StepEvents], float]:
+    """1 while the events' ``attribute`` lies in ``area`` (``pitch``'s boundary rule)."""
+    return lambda events: float(area_of(getattr(events, attribute)) == area)
 
 
 def _shot_term(zone: str, goal_bonus: float) -> Callable[[StepEvents], float]:
@@ -97,22 +100,21 @@ TERMS_5V5: tuple[RewardTerm, ...] = (
 
 TERMS_SINGLE_PLAYER: tuple[RewardTerm, ...] = (
     *_SMALL_BASIC,
-    *(RewardTerm(f"area_x_{area}", (lambda bounds: lambda e: _in_range(e.mean_x, bounds))(bounds), 0.01,
-                 f"area_x_{area}") for area, bounds in pitch.AREA_X_RANGES.items()),
-    *(RewardTerm(f"area_y_{area}", (lambda bounds: lambda e: _in_range(e.mean_y, bounds))(bounds), 0.01,
-                 f"area_y_{area}") for area, bounds in pitch.AREA_Y_RANGES.items()),
+    *(RewardTerm(f"area_x_{area}", _in_area("mean_x", pitch.area_x, area), 0.01, f"area_x_{area}")
+      for area in pitch.AREA_X),
+    *(RewardTerm(f"area_y_{area}", _in_area("mean_y", pitch.area_y, area), 0.01, f"area_y_{area}")
+      for area in pitch.AREA_Y),
     *_shot_and_move_terms(0.2, 0.01, ("run", "dribble"), goal_bonus=5.0),
 )
 
-FORMATION_RANGES = {"retreat": pitch.AREA_X_RANGES["back"], "balanced": pitch.AREA_X_RANGES["middle"],
-                    "press": pitch.AREA_X_RANGES["front"]}
+FORMATION_AREAS = {"retreat": "back", "balanced": "middle", "press": "front"}
 
 TERMS_TWO_PLAYER: tuple[RewardTerm, ...] = (
     *_SMALL_BASIC,
     RewardTerm("hold_ball", lambda e: float(e.holds_ball), 0.01, "hold_ball"),
     RewardTerm("pass", lambda e: float(e.pass_completed), 0.2, "pass"),
-    *(RewardTerm(f"formation_{kind}", (lambda bounds: lambda e: _in_range(e.mean_x, bounds))(bounds), 0.01,
-                 f"formation_{kind}") for kind, bounds in FORMATION_RANGES.items()),
+    *(RewardTerm(f"formation_{kind}", _in_area("mean_x", pitch.area_x, area), 0.01, f"formation_{kind}")
+      for kind, area in FORMATION_AREAS.items()),
     *_shot_and_move_terms(0.2, 0.01, ("run", "dribble"), goal_bonus=5.0),
 )
 

@@ -6,15 +6,18 @@ episode succeeds when it meets every style parameter its target switches on.
 
 | style parameter | criterion on the episode record |
 |---|---|
-| area_x_front / middle / back | the player's mean x lies in (1/3, 1] / [-1/3, 1/3] / [-1, -1/3) |
-| area_y_left / centre / right | the player's mean y lies in [-0.42, -0.14) / [-0.14, 0.14] / (0.14, 0.42] |
+| area_x_front / middle / back | the player's mean x lies in [1/3, 1] / [-1/3, 1/3) / [-1, -1/3) |
+| area_y_left / centre / right | the player's mean y lies in [-0.42, -0.14) / [-0.14, 0.14) / [0.14, 0.42] |
 | shot_goal_area / shot_penalty_area | a goal was scored and its last shot was taken in that zone |
 | move_run / move_dribble | at least 80% of ball-carrying moves were of that kind (and there was one) |
 | hold_ball | the team owned the ball in at least 80% of the steps |
 | pass | more than 10 completed passes |
 | formation_retreat / balanced / press | the outfield mean x lies in the back / middle / front third |
 
-Mean x and y are over all steps, in the team's own frame (attacking +x).
+Mean x and y are over all steps, in the team's own frame (attacking +x). The
+ranges are ``pitch``'s thirds and channels, whose boundary rule the reward
+terms share: an inner boundary belongs to the range on its +x / +y side, so a
+mean on the pitch lies in exactly one range.
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from typing import Callable, Mapping
 
 from envs.football import pitch
 from envs.football.metrics import TeamStats
-from envs.football.rewards import FORMATION_RANGES
+from envs.football.rewards import FORMATION_AREAS
 
 MOVE_SHARE = 0.8
 HOLD_SHARE = 0.8
@@ -32,9 +35,8 @@ MIN_PASSES = 10  # strictly more than this many
 Criterion = Callable[[TeamStats], bool]
 
 
-def _mean_in(attribute: str, bounds: tuple[float, float]) -> Criterion:
-    low, high = bounds
-    return lambda stats: low <= getattr(stats, attribute) <= high
+def _mean_in(attribute: str, area_of: Callable[[float], str | None], area: str) -> Criterion:
+    return lambda stats: area_of(getattr(stats, attribute)) == area
 
 
 def _goal_from(zone: str) -> Criterion:
@@ -46,9 +48,9 @@ def _moves_of(kind: str) -> Criterion:
 
 
 CRITERIA: dict[str, Criterion] = {
-    **{f"area_x_{area}": _mean_in("mean_x", bounds) for area, bounds in pitch.AREA_X_RANGES.items()},
-    **{f"area_y_{area}": _mean_in("mean_y", bounds) for area, bounds in pitch.AREA_Y_RANGES.items()},
-    **{f"formation_{kind}": _mean_in("mean_x", bounds) for kind, bounds in FORMATION_RANGES.items()},
+    **{f"area_x_{area}": _mean_in("mean_x", pitch.area_x, area) for area in pitch.AREA_X},
+    **{f"area_y_{area}": _mean_in("mean_y", pitch.area_y, area) for area in pitch.AREA_Y},
+    **{f"formation_{kind}": _mean_in("mean_x", pitch.area_x, area) for kind, area in FORMATION_AREAS.items()},
     "shot_goal_area": _goal_from("goal_area"),
     "shot_penalty_area": _goal_from("penalty_area"),
     "move_run": _moves_of("run"),
