@@ -8,7 +8,10 @@ written when the run ends or is interrupted (Ctrl-C). ``resume=True``
 continues from ``checkpoint.pt`` with the same weights, optimizer, RNG
 states, opponent pool and counters; resumed from a boundary checkpoint, the
 run is step for step the one that was never stopped (tested). One resumed
-from an interruption between boundaries starts fresh episodes there.
+from an interruption between boundaries starts fresh episodes there; an
+interruption before any update finished since the last checkpoint keeps that
+checkpoint. A resume keeps the stored settings except ``RESUMABLE_CHANGES``
+and refuses any other change.
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ import torch
 
 from envs.styles import get_spec
 from marl.checkpoint import CHECKPOINT, POLICY, atomic_save, load_file, network_meta, save_policy
-from marl.config import TrainConfig
+from marl.config import TrainConfig, set_field
 from marl.networks import StyleActorCritic
 from marl.ppo import Batch, LossStats, make_optimizer, ppo_update
 from marl.rollout import Collector
@@ -46,6 +49,43 @@ class UpdateLog:
     metrics: dict[str, float] = field(default_factory=dict)
     style_metrics: dict[str, float] = field(default_factory=dict)
     opponents: dict[str, dict[str, float]] = field(default_factory=dict)
+
+
+# Settings a resumed run may change: how far it goes and where it runs, not what it computes.
+RESUMABLE_CHANGES = ("updates", "log_every", "rollout.step_timeout_s", "rollout.backend", "rollout.ray_address")
+
+
+def _flat(config: TrainConfig) -> dict[str, object]:
+    out = {}
+    for name, value in config.to_dict().items():
+        if isinstance(value, dict):
+            out.update({f"{name}.{sub}": v for sub, v in value.items()})
+        else:
+            out[name] = value
+    return out
+
+
+def resumed_config(stored: dict, requested: TrainConfig, run_dir: str | Path) -> TrainConfig:
+    """The checkpoint's config with ``requested``'s values of ``RESUMABLE_CHANGES``; any other change is refused."""
+    config = TrainConfig.from_dict(stored)
+    old, new = _flat(config), _flat(requested)
+    changed = [name for name in new if name not in RESUMABLE_CHANGES and new[name] != old.get(name)]
+    if changed:
+        differences = "; ".join(f"{name} was {old.get(name)!r}, now {new[name]!r}" for name in changed)
+        raise ValueError(f"--resume: the run in {run_dir} was started with other settings ({differences}). "
+                         f"A resumed run keeps its settings; only {', '.join(RESUMABLE_CHANGES)} may change. "
+                         "Start a new run folder to train with these settings.")
+    for name in RESUMABLE_CHANGES:
+        set_field(config, name, new[name])
+    return config
+
+
+def stored_config(run_dir: str | Path) -> TrainConfig:
+    """The config of the checkpoint in ``run_dir`` (what ``--resume`` continues with)."""
+    path = Path(run_dir) / CHECKPOINT
+    if not path.exists():
+        raise ValueError(f"--resume: no {CHECKPOINT} in {run_dir}; start without --resume")
+    return TrainConfig.from_dict(load_file(path)["config"])
 
 
 def _concat(batches: list[Batch]) -> Batch:
@@ -79,9 +119,7 @@ class Trainer:
             if not (self.run_dir / CHECKPOINT).exists():
                 raise ValueError(f"--resume: no {CHECKPOINT} in {self.run_dir}; start without --resume")
             saved = load_file(self.run_dir / CHECKPOINT)
-            stored = TrainConfig.from_dict(saved["config"])
-            stored.updates = config.updates  # the only thing a resume may change: how far to go
-            config = stored
+            config = resumed_config(saved["config"], config, self.run_dir)
         config.validate()
         self.config = config
         torch.set_num_threads(config.torch_threads)
@@ -99,8 +137,10 @@ class Trainer:
         self.update = 0
         self.env_steps = 0
         self.history: list[UpdateLog] = []
+        self._saved_update: int | None = None  # the update whose state checkpoint.pt holds
         if saved is not None:
             self._restore(saved)
+            self._saved_update = self.update
         self._writer = None
         if tensorboard:
             from torch.utils.tensorboard import SummaryWriter
@@ -136,6 +176,7 @@ class Trainer:
 
     def save(self) -> None:
         atomic_save(self._state(), self.run_dir / CHECKPOINT)
+        self._saved_update = self.update
         meta = network_meta(self.net, self.config.scenario, self.config.network, self.collector.state_dim)
         save_policy(self.run_dir / POLICY, self.net, meta, {"update": self.update, "env_steps": self.env_steps,
                                                             "seed": self.config.seed})
@@ -170,7 +211,10 @@ class Trainer:
                 if self.update % config.checkpoint_every == 0:
                     self.save()
         except KeyboardInterrupt:
-            self.save()
+            # An interrupted update has already drawn from the RNGs (and may have stepped the optimizer);
+            # when checkpoint.pt holds the last finished update, it is exact, so it is kept.
+            if self._saved_update != self.update:
+                self.save()
             raise
         finally:
             bar.close()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import warnings
@@ -40,8 +41,47 @@ def test_resumed_run_equals_uninterrupted_run(tmp_path):
     for name, tensor in whole.net.state_dict().items():
         assert torch.equal(tensor, resumed.net.state_dict()[name]), name
     assert [vars(h.loss) for h in resumed_history] == [vars(h.loss) for h in whole_history[2:]]
-    # The optimizer's moments came back too: one more identical update from both.
-    assert whole.optimizer.state_dict()["state"][0]["step"] == resumed.optimizer.state_dict()["state"][0]["step"]
+    # The optimizer's moments and the RNGs came back too, so the next update would be identical as well.
+    _assert_same_state(whole, resumed)
+
+
+def _assert_same_state(a: Trainer, b: Trainer) -> None:
+    """Everything the next update depends on: weights, Adam's moments and step counts, every RNG, the pool."""
+    for name, tensor in a.net.state_dict().items():
+        assert torch.equal(tensor, b.net.state_dict()[name]), name
+    state_a, state_b = a.optimizer.state_dict()["state"], b.optimizer.state_dict()["state"]
+    assert state_a.keys() == state_b.keys() and state_a
+    for index in state_a:
+        for key, value in state_a[index].items():
+            assert torch.equal(torch.as_tensor(value), torch.as_tensor(state_b[index][key])), (index, key)
+    assert torch.equal(a.generator.get_state(), b.generator.get_state())
+    assert a.rng.bit_generator.state == b.rng.bit_generator.state
+    assert list(a.pool.snapshots) == list(b.pool.snapshots)
+    for name, weights in a.pool.snapshots.items():
+        assert all(torch.equal(weights[k], b.pool.snapshots[name][k]) for k in weights), name
+    assert {n: vars(r) for n, r in a.pool.records.items()} == {n: vars(r) for n, r in b.pool.records.items()}
+    assert a.pool.learner_rating == b.pool.learner_rating
+    assert (a.update, a.env_steps) == (b.update, b.env_steps)
+
+
+def test_resume_refuses_a_changed_setting_with_a_sentence_naming_it(tmp_path, capsys):
+    _train(tmp_path, updates=1)
+    changed = TrainConfig.for_scenario("grf-single-player", **SMALL, **{
+        "updates": 3, "checkpoint_every": 2, "rollout.num_workers": 0, "ppo.learning_rate": 1e-4})
+    with pytest.raises(ValueError, match=r"ppo\.learning_rate was 5e-05, now 0\.0001.*only updates, log_every"):
+        Trainer(changed, tmp_path, resume=True, tensorboard=False)
+    # How far to go and how often to log may change; they are applied and recorded in config.json.
+    allowed = TrainConfig.for_scenario("grf-single-player", **SMALL, **{
+        "updates": 3, "checkpoint_every": 2, "rollout.num_workers": 0, "log_every": 5})
+    trainer = Trainer(allowed, tmp_path, resume=True, tensorboard=False)
+    trainer.close()
+    assert (trainer.config.updates, trainer.config.log_every, trainer.update) == (3, 5, 1)
+    assert json.loads((tmp_path / "config.json").read_text())["log_every"] == 5
+    # The CLI: options left out come from the checkpoint; a changed one is refused with the same sentence.
+    base = ["train", "--scenario", "grf-single-player", "--run-dir", str(tmp_path), "--no-progress", "--resume"]
+    assert main(base + ["--updates", "1", "--rollout.batch_size", "128"]) == 0
+    assert main(base + ["--updates", "1", "--rollout.batch_size", "256"]) == 2
+    assert "rollout.batch_size was 128, now 256" in capsys.readouterr().err
 
 
 def test_resume_needs_a_checkpoint(tmp_path):
@@ -168,3 +208,58 @@ def test_a_background_run_stops_on_a_signal_with_a_checkpoint(tmp_path, signum):
     assert "checkpoint of update" in output
     saved = torch.load(run_dir / "checkpoint.pt", weights_only=False)
     assert saved["update"] >= 1 and saved["update"] == json.loads(progress.read_text().splitlines()[-1])["update"]
+
+
+FIVE_SMALL = {
+    "checkpoint_every": 2, "rollout.num_workers": 0, "rollout.envs_per_worker": 2, "rollout.batch_size": 64,
+    "rollout.trajectory_length": 16, "network.hidden": 32, "network.style_hidden": 16, "selfplay.latest_prob": 0.3,
+    "selfplay.builtin_prob": 0.3, "selfplay.snapshot_every": 1, "selfplay.pool_size": 2,
+}
+
+
+@pytest.fixture
+def short_5v5_matches(monkeypatch):
+    """5v5 matches of 24 steps instead of 3,000, so that a few tiny updates finish episodes and rate opponents."""
+    import dataclasses
+
+    from envs.football.scenarios import FIVE_V_FIVE, episode_plan
+
+    monkeypatch.setattr(episode_plan(FIVE_V_FIVE), "scenario", dataclasses.replace(FIVE_V_FIVE, game_duration=24))
+
+
+def test_5v5_resumed_from_a_sigint_checkpoint_equals_the_uninterrupted_run(tmp_path, short_5v5_matches):
+    """Self-play with its pool: a real SIGINT during update 3 keeps update 2's checkpoint, and the resumed run ends where the whole one does."""
+    whole, _ = _train_5v5(tmp_path / "whole", updates=4)
+    # The pool, its snapshots and the finished games against them are part of the state.
+    assert len(whole.pool.snapshots) == 2 and sum(r.games for r in whole.pool.records.values()) >= 4
+
+    config = TrainConfig.for_scenario("grf-5v5", **FIVE_SMALL, updates=4)
+    trainer = Trainer(config, tmp_path / "split", tensorboard=False)
+    collect = trainer.collector.collect
+
+    def interrupted_collect(*args, **kwargs):
+        if trainer.update == 2:  # update 3 is being collected: the user presses Ctrl-C
+            signal.raise_signal(signal.SIGINT)
+        return collect(*args, **kwargs)
+
+    trainer.collector.collect = interrupted_collect
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            trainer.run(progress=False)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        trainer.close()
+    assert torch.load(tmp_path / "split" / "checkpoint.pt", weights_only=False)["update"] == 2
+    resumed, _ = _train_5v5(tmp_path / "split", updates=4, resume=True)
+    _assert_same_state(whole, resumed)
+
+
+def _train_5v5(run_dir, updates, resume=False):
+    trainer = Trainer(TrainConfig.for_scenario("grf-5v5", **FIVE_SMALL, updates=updates), run_dir, resume=resume,
+                      tensorboard=False)
+    try:
+        history = trainer.run(progress=False)
+    finally:
+        trainer.close()
+    return trainer, history

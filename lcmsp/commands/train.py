@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import argparse
 
-from marl.config import SCENARIOS, TrainConfig, field_types
+from marl.config import SCENARIOS, TrainConfig, field_types, set_field
 
 HELP = "train a style-conditioned policy (dual-clip PPO) and write checkpoints, logs and TensorBoard files"
 
@@ -71,6 +71,13 @@ def run(args: argparse.Namespace) -> int:
     overrides = {key[4:]: value for key, value in vars(args).items() if key.startswith("cfg:") and value is not None}
     config = TrainConfig.for_scenario(args.scenario, **overrides)
     run_dir = args.run_dir or f"runs/{args.scenario}-seed{config.seed}"
+    if args.resume:  # the options given apply over the checkpoint's settings; the trainer refuses real changes
+        from marl.trainer import stored_config
+
+        config = stored_config(run_dir)
+        config.scenario = args.scenario
+        for name, value in overrides.items():
+            set_field(config, name, value)
     trainer = Trainer(config, run_dir, resume=args.resume)
     _stop_cleanly_on_signals()
     try:
