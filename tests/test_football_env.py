@@ -28,6 +28,9 @@ def _legal(obs, rng):
 @pytest.mark.parametrize("module", MODULES, ids=lambda m: m.__name__.rsplit(".", 1)[-1])
 def test_pettingzoo_parallel_api(module):
     env = module.parallel_env()
+    # The checker samples from the action spaces; they are cached objects, so seeding them here makes its run fixed.
+    for index, agent in enumerate(env.possible_agents):
+        env.action_space(agent).seed(index)
     parallel_api_test(env, num_cycles=150)
     env.close()
 
@@ -42,7 +45,10 @@ def test_pettingzoo_seed(module):
 def test_feature_length_follows_table_4(module, dim):
     layout = FeatureLayout(module.SCENARIO.players_per_team, module.SCENARIO.players_per_team)
     assert layout.dim == dim
-    assert sum(size for _, size in layout.groups) == dim
+    env = module.parallel_env()
+    obs, _ = env.reset(seed=0)
+    assert all(o["observation"].shape == (dim,) for o in obs.values())
+    env.close()
 
 
 def test_5v5_agents_spaces_and_state(env5):
@@ -127,14 +133,29 @@ def test_set_style_mid_episode_changes_observation_and_reward_weights(env5):
     obs, rewards, _, _, infos = env5.step({agent: 0 for agent in env5.agents})
     assert obs["team_0_player_1"]["style"][GRF_5V5.index("hold_ball")] == 1.0
     assert obs["team_1_player_1"]["style"][GRF_5V5.index("hold_ball")] == 0.0
-    weights = env5._weights[0]
-    assert weights[env5.rewards.names.index("hold_ball")] == pytest.approx(0.001)
-    for agent, info in infos.items():
-        assert rewards[agent] == pytest.approx(sum(info["reward_terms"].values()))
+    assert infos["team_0_player_1"]["reward_terms"]["hold_ball"] in (0.0, pytest.approx(0.001))
+    assert infos["team_1_player_1"]["reward_terms"]["hold_ball"] == 0.0
     with pytest.raises(ValueError, match="outside"):
         env5.set_style("team_0", {"goal": 1.5})
     with pytest.raises(ValueError, match="unknown style target"):
         env5.set_style("team_7", {"goal": 1.0})
+
+
+def test_reward_is_the_hand_computed_sum_of_the_switched_on_terms(env5):
+    """Only hold_ball switched on (directions neutral): team_0 earns 0.001 per step its side owns the ball, team_1 nothing."""
+    off = {name: 0.0 for name in GRF_5V5.names} | {"formation": 0.5, "spacing": 0.5}
+    obs, infos = env5.reset(seed=6, options={"styles": {"team_0": off | {"hold_ball": 1.0}, "team_1": off}})
+    side = ("left", "right").index(infos["team_0_player_0"]["side"])
+    rng = np.random.default_rng(6)
+    owned = 0
+    for _ in range(120):
+        obs, rewards, *_ = env5.step(_legal(obs, rng))
+        holds = env5._engine.last_observation["ball_owned_team"] == side
+        owned += holds
+        for agent in env5.agents:
+            expected = 0.001 * holds if agent.startswith("team_0") else 0.0
+            assert rewards[agent] == pytest.approx(expected, abs=1e-12), agent
+    assert 0 < owned < 120  # both cases were seen
 
 
 def test_bad_actions_get_clear_errors(env5):

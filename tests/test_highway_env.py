@@ -10,9 +10,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-pytest.importorskip("highway_env")
-
-import highway_env  # noqa: E402,F401  (registers stock highway-v0)
+import highway_env  # noqa: E402,F401  (registers stock highway-v0; a required dependency: no skip)
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 from highway_env.envs.common.observation import KinematicObservation  # noqa: E402
 from highway_env.road.road import Road  # noqa: E402
@@ -28,7 +26,6 @@ from envs.highway.fast_sim import (  # noqa: E402
     collision_candidates,
 )
 from envs.highway.metrics import (  # noqa: E402
-    SUCCESS_THRESHOLDS,
     EpisodeMetrics,
     evaluate_success,
     instruction_succeeded,
@@ -248,11 +245,10 @@ def test_fast_observation_equals_stock_on_ties_and_perception_edge():
 def test_forced_lane_change_reward(change_lane):
     env = _make({"change_lane": change_lane})
     _scene(env, ego_lane=1, ego_speed=25.0)
-    coefficient = env.config.rewards.change_lane
+    coefficient = 0.2  # c of the change_lane term in docs/highway.md
     _, reward, _, _, info = env.step(LANE_LEFT)
     assert info["lane_change_action"] and info["lane_changed"]
     assert info["reward_terms"]["change_lane"] == pytest.approx(coefficient * (2 * change_lane - 1))
-    assert reward == pytest.approx(sum(info["reward_terms"].values()))
     lanes = []
     for _ in range(20):
         _, _, _, _, info = env.step(IDLE)
@@ -408,6 +404,18 @@ def test_episode_metrics_summarise_the_step_metrics():
     assert summary["crashed"] == infos[-1]["crashed"]
 
 
+def test_the_reward_moves_with_the_change_lane_style_by_the_term_alone():
+    """The same scene under change_lane 0 and 1: the scalar reward differs by 2 c = 0.4 on the lane change, not after."""
+    rewards = {}
+    for degree in (0.0, 1.0):
+        env = _make({"change_lane": degree})
+        _scene(env, ego_lane=1, ego_speed=25.0)
+        rewards[degree] = [env.step(action)[1] for action in (LANE_LEFT, IDLE, IDLE)]
+        env.close()
+    assert rewards[1.0][0] - rewards[0.0][0] == pytest.approx(0.4, abs=1e-9)
+    assert rewards[1.0][1:] == pytest.approx(rewards[0.0][1:], abs=1e-9)
+
+
 def _metrics(**fields) -> EpisodeMetrics:
     base = dict(steps=400, average_speed_mps=25.0, average_ttc_s=8.0, lane_change_action_ratio=0.1,
                 lane_change_ratio=0.05, share_left=0.2, share_middle=0.6, share_right=0.2, crashed=False)
@@ -415,16 +423,18 @@ def _metrics(**fields) -> EpisodeMetrics:
 
 
 def test_success_criteria_follow_the_threshold_table():
-    fast_low, fast_high = SUCCESS_THRESHOLDS["speed"]["high"]
+    fast_low = 27.5  # docs/highway.md: fast is [27.5, 32.5] m/s, rare lane changes at most 5%, long TTC from 8.5 s
     assert evaluate_success(_metrics(average_speed_mps=fast_low), {"speed": 1.0}) == {"speed": True}
     assert evaluate_success(_metrics(average_speed_mps=fast_low - 0.1), {"speed": 1.0}) == {"speed": False}
     assert evaluate_success(_metrics(average_speed_mps=20.0), {"speed": 0.0}) == {"speed": True}
-    rare = SUCCESS_THRESHOLDS["change_lane"]["low"][1]
+    rare = 0.05
     assert evaluate_success(_metrics(lane_change_action_ratio=rare), {"change_lane": 0.0})["change_lane"]
     assert not evaluate_success(_metrics(lane_change_action_ratio=0.2), {"change_lane": 1.0})["change_lane"]
-    ttc_low, _ = SUCCESS_THRESHOLDS["ttc"]["high"]
+    assert not evaluate_success(_metrics(lane_change_action_ratio=rare + 0.001), {"change_lane": 0.0})["change_lane"]
+    ttc_low = 8.5
     assert evaluate_success(_metrics(average_ttc_s=ttc_low + 0.1), {"ttc": 1.0}) == {"ttc": True}
-    left = SUCCESS_THRESHOLDS["lane_left"]["on"][0]
+    assert evaluate_success(_metrics(average_ttc_s=ttc_low - 0.1), {"ttc": 1.0}) == {"ttc": False}
+    left = 0.5  # more than half of the steps in the left lane group
     assert evaluate_success(_metrics(share_left=left + 0.01), {"lane_left": 1})["lane_left"]
     assert not evaluate_success(_metrics(share_left=left), {"lane_left": 1})["lane_left"]  # must exceed
     # A Bool at 0 asks for nothing; an instruction needs every named behaviour and no crash.

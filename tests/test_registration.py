@@ -31,6 +31,12 @@ FOOTBALL_IDS = {  # id -> (scenario, players)
 }
 
 
+# scenario -> (a style parameter whose term depends on positions only, its scale, whether it is a front-third flag)
+POSITIONAL = {"grf_single_player_v0": ("area_x_front", 0.01, True), "grf_two_player_v0": ("formation_press", 0.01, True),
+              "grf_5v5_v0": ("formation", 0.001, False)}
+NEUTRAL_DIRECTIONS = {"grf_5v5_v0": {"spacing": 0.5}}
+
+
 def _steps_left(env, observation: np.ndarray) -> np.ndarray:
     """The match clock (steps left) in a feature vector or a batch of them, as engine steps."""
     base = env.unwrapped
@@ -85,6 +91,12 @@ def test_football_ids_control_the_team_with_styles_and_masks(env_id):
 
     rng = np.random.default_rng(0)
     clock = _steps_left(base.parallel_env, obs["observation"])
+    # One positional term switched on, every other style parameter off (directions neutral): the reward is
+    # that term, worked out from the raw observation, plus basic terms only on a goal or a change of possession.
+    term, scale, third = POSITIONAL[scenario]
+    base.set_style(spec.to_vector({name: 0.0 for name in spec.names} | NEUTRAL_DIRECTIONS.get(scenario, {}) | {term: 1.0}))
+    sign = 1.0 if base.parallel_env.team_side("team_0") == "left" else -1.0
+    owner = None
     for step in range(1, 11):
         action = _legal(obs["action_mask"], rng)  # "raise": a wrong mask would fail here
         obs, reward, terminated, truncated, info = env.step(action[0] if players == 1 else action)
@@ -93,7 +105,13 @@ def test_football_ids_control_the_team_with_styles_and_masks(env_id):
         if terminated:
             break
         np.testing.assert_allclose(_steps_left(base.parallel_env, obs["observation"]), clock - step, atol=1e-3)
-        assert reward == pytest.approx(sum(info["reward_terms"].values()), abs=1e-6)
+        raw = base.parallel_env._engine.last_observation
+        side = 0 if sign > 0 else 1
+        mean_x = sign * float(np.mean(raw[("left_team", "right_team")[side]][1:, 0]))
+        value = (mean_x >= 1 / 3) if third else mean_x
+        previous, owner = owner, raw["ball_owned_team"] if raw["ball_owned_team"] != -1 else owner
+        if previous == owner or scenario == "grf_5v5_v0":  # no possession change: no basic term can fire
+            assert reward == pytest.approx(scale * value, abs=1e-9), step
 
     obs, _ = env.reset(seed=1)
     base.set_style(np.zeros(spec.dim, dtype=np.float32))
