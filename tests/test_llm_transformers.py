@@ -5,17 +5,16 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+import tokenizers  # the llm extra's dependencies, installed in CI: a missing one fails here, not skips
+import torch
+import transformers
 
-torch = pytest.importorskip("torch")
-transformers = pytest.importorskip("transformers")
-tokenizers = pytest.importorskip("tokenizers")
-
-from envs.styles import SPECS, get_spec  # noqa: E402
-from lcmsp.dtp.prompts import build_prompt  # noqa: E402
-from lcmsp.dtp.translator import DTPTranslator  # noqa: E402
-from lcmsp.llm.base import LLMError  # noqa: E402
-from lcmsp.llm.local_transformers import TransformersClient  # noqa: E402
-from lcmsp.llm.spec import make_client  # noqa: E402
+from envs.styles import SPECS, get_spec
+from lcmsp.dtp.prompts import build_prompt
+from lcmsp.dtp.translator import DTPTranslator
+from lcmsp.llm.base import LLMError
+from lcmsp.llm.local_transformers import TransformersClient
+from lcmsp.llm.spec import make_client
 
 MESSAGES = [{"role": "system", "content": "Answer in JSON."}, {"role": "user", "content": "Play on the left wing."}]
 

@@ -5,24 +5,16 @@ from __future__ import annotations
 import warnings
 
 import pytest
+import ray  # a required dependency of the ray extra, installed in CI: a missing one fails here, not skips
 import torch
 
-ray = pytest.importorskip("ray")
-
-from marl.config import NetworkConfig, TrainConfig  # noqa: E402
-from marl.networks import StyleActorCritic  # noqa: E402
-from marl.rollout import Collector  # noqa: E402
-from marl.trainer import Trainer  # noqa: E402
+from marl.config import NetworkConfig, TrainConfig
+from marl.networks import StyleActorCritic
+from marl.rollout import Collector
+from marl.trainer import Trainer
 
 SMALL = {"rollout.batch_size": 128, "rollout.trajectory_length": 32, "network.hidden": 32, "network.style_hidden": 16,
          "rollout.num_workers": 2, "updates": 2, "checkpoint_every": 2}
-
-
-@pytest.fixture(scope="module")
-def local_ray():
-    ray.init(num_cpus=2, include_dashboard=False, ignore_reinit_error=True, log_to_driver=False)
-    yield
-    ray.shutdown()
 
 
 def _train(tmp_path, backend):
@@ -36,7 +28,7 @@ def _train(tmp_path, backend):
 
 
 @pytest.mark.slow
-def test_ray_backend_matches_the_local_backend(local_ray, tmp_path):
+def test_ray_backend_matches_the_local_backend(ray_session, tmp_path):
     ray_run, ray_history = _train(tmp_path, "ray")
     local_run, local_history = _train(tmp_path, "local")
     assert [vars(h.loss) for h in ray_history] == [vars(h.loss) for h in local_history]
@@ -45,7 +37,7 @@ def test_ray_backend_matches_the_local_backend(local_ray, tmp_path):
 
 
 @pytest.mark.slow
-def test_a_killed_actor_is_restarted_by_ray_and_training_goes_on(local_ray):
+def test_a_killed_actor_is_restarted_by_ray_and_training_goes_on(ray_session):
     collector = Collector("grf-single-player", num_workers=2, envs_per_worker=1, seed=0, backend="ray",
                           step_timeout_s=5.0)
     try:

@@ -278,14 +278,6 @@ def _rllib_script():
     return module
 
 
-@pytest.fixture(scope="module")
-def ray_session():
-    ray = pytest.importorskip("ray")
-    ray.init(num_cpus=2, include_dashboard=False)
-    yield ray
-    ray.shutdown()
-
-
 @pytest.mark.slow
 @pytest.mark.timeout(300)
 def test_rllib_trains_a_shared_masked_policy(ray_session):
