@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import logging
+import socket
+import threading
 
 import pytest
 
@@ -64,19 +66,30 @@ def test_wrong_key_is_not_retried_and_never_shown(monkeypatch, caplog) -> None:
 
 
 def test_time_out_is_retried_then_reported() -> None:
-    with LoopbackLLMServer("slow", delay_s=1.0) as server:
-        client = OpenAICompatClient("m", server.base_url, None, RetryPolicy(timeout_s=0.2, attempts=2, backoff_s=0))
-        with pytest.raises(LLMError, match="failed after 2 tries: .*did not answer within 0.2 s"):
-            client.chat(MESSAGES)
+    released = threading.Event()  # the server answers nothing until the client has given up twice
+
+    def never_in_time(body: dict) -> str:
+        released.wait(30)
+        return "too late"
+
+    with LoopbackLLMServer(never_in_time) as server:
+        client = OpenAICompatClient("m", server.base_url, None, RetryPolicy(timeout_s=0.3, attempts=2, backoff_s=0))
+        try:
+            with pytest.raises(LLMError, match="failed after 2 tries: .*did not answer within 0.3 s"):
+                client.chat(MESSAGES)
+        finally:
+            released.set()
     assert len(server.requests) == 2
 
 
 def test_unreachable_server_is_a_clear_error() -> None:
-    with LoopbackLLMServer("x") as server:
-        url = server.base_url
-    client = OpenAICompatClient("m", url, None, RetryPolicy(timeout_s=1, attempts=1))
-    with pytest.raises(LLMError, match=r"cannot reach http://127\.0\.0\.1:\d+/v1/chat/completions"):
-        client.chat(MESSAGES)
+    # A port held by a socket that never listens: connections are refused, and no other process can take it meanwhile.
+    with socket.socket() as closed:
+        closed.bind(("127.0.0.1", 0))
+        url = f"http://127.0.0.1:{closed.getsockname()[1]}/v1"
+        client = OpenAICompatClient("m", url, None, RetryPolicy(timeout_s=1, attempts=1))
+        with pytest.raises(LLMError, match=r"cannot reach http://127\.0\.0\.1:\d+/v1/chat/completions"):
+            client.chat(MESSAGES)
 
 
 def test_official_endpoint_requires_a_key(monkeypatch) -> None:
