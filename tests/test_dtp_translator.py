@@ -188,23 +188,18 @@ def test_unknown_scenario_fails_before_any_request(monkeypatch, capsys, server, 
 
 
 def test_other_translators_go_through_make_translator(monkeypatch, capsys) -> None:
-    import lcmsp.translator as translator_module
+    """The shipped TALAR model through the CLI, options passed on; the same translation as from the Python API."""
+    from baselines.talar.translator import default_model_path
 
-    spec = get_spec("highway")
-    calls = []
-
-    class Fixed:
-        name = "talar"
-
-        def translate(self, scenario: str, instruction: str) -> Translation:
-            return Translation(scenario, instruction, spec.neutral(), {"speed": 5}, "talar")
-
-    def fake_make(name: str, **options):
-        calls.append((name, options))
-        return Fixed()
-
-    monkeypatch.setattr(translator_module, "make_translator", fake_make)
+    model = str(default_model_path("highway"))
+    instruction = "Drive fast and stay in the left lane."
     code, out, _ = run_cli(monkeypatch, capsys, "--scenario", "highway", "--translator", "talar",
-                           "--option", "checkpoint=runs/talar.pt", "Go fast.")
-    assert code == 0 and "talar translation for highway" in out
-    assert calls == [("talar", {"scenario": "highway", "checkpoint": "runs/talar.pt"})]
+                           "--option", f"model_path={model}", "--json", instruction)
+    assert code == 0
+    printed = json.loads(out)
+    expected = make_translator("talar", scenario="highway", model_path=model).translate("highway", instruction)
+    assert printed["translator"] == "talar" and printed["scenario"] == "highway"
+    assert printed["style"] == pytest.approx(dict(zip(get_spec("highway").names, expected.style.tolist())), abs=1e-6)
+    code, _, err = run_cli(monkeypatch, capsys, "--scenario", "highway", "--translator", "talar",
+                           "--option", "checkpoint=runs/talar.pt", instruction)
+    assert code != 0 and "unknown TALAR option(s) checkpoint" in err

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from collections import Counter
+from contextlib import contextmanager
 
 import numpy as np
 import pytest
@@ -16,7 +17,8 @@ from lcmsp.instructions import (
 from lcmsp.instructions.generator import (
     GeneratorConfig, InstructionGenerator, enumerate_targets, parse_lines, translator_checker,
 )
-from lcmsp.llm.base import LLMError
+from lcmsp.llm.loopback import LoopbackLLMServer
+from lcmsp.llm.spec import make_client
 from lcmsp.translator import Translation
 
 
@@ -97,21 +99,20 @@ def test_split_follows_the_paper_and_is_seeded():
 
 
 # ------------------------------------------------------------------ generator
-class CannedClient:
-    """An LLMClient with scripted answers (no LLM can run here); records what it was sent."""
+@contextmanager
+def canned_llm(answers, fail_first=()):
+    """A real client of the loopback LLM server, which answers ``answers`` in order (no LLM can run here).
 
-    model = "canned"
+    ``fail_first`` are HTTP statuses for the first requests; the server records every request it got.
+    """
+    queue = list(answers)
+    with LoopbackLLMServer(lambda body: queue.pop(0)) as server:
+        server.fail_next = list(fail_first)
+        yield make_client(f"openai:canned@{server.base_url},retries=0,backoff=0"), server
 
-    def __init__(self, answers):
-        self.answers = list(answers)
-        self.sent = []
 
-    def chat(self, messages, *, temperature=0.0, max_tokens=None):
-        self.sent.append(list(messages))
-        answer = self.answers.pop(0)
-        if isinstance(answer, Exception):
-            raise answer
-        return answer
+def _sent(server, index):
+    return server.requests[index].body["messages"]
 
 
 def test_enumerate_targets_traverses_the_combination_set():
@@ -137,16 +138,16 @@ def test_generator_dedups_checks_form_and_labels():
         "4. Race along the left lane as quickly as the car will go.",
         "5. Race along the left lane as quickly as the car will go!",  # a repeat within the batch
     ])
-    client = CannedClient([answer])
-    generator = InstructionGenerator(client, "highway", existing, GeneratorConfig(per_target=5, max_calls=1))
-    report = generator.generate("normal", "set-2", {"speed": 1, "lane_left": 1})
+    with canned_llm([answer]) as (client, server):
+        generator = InstructionGenerator(client, "highway", existing, GeneratorConfig(per_target=5, max_calls=1))
+        report = generator.generate("normal", "set-2", {"speed": 1, "lane_left": 1})
     assert [r.text for r in report.accepted] == [
         "Keep your foot down and stay in the leftmost lane the whole way.",
         "Race along the left lane as quickly as the car will go.",
     ]
     assert report.rejected == {"duplicate": 2, "length": 1}
     assert all(r.target == {"speed": 1.0, "lane_left": 1.0} and r.type == "normal" for r in report.accepted)
-    prompt = client.sent[0][0]["content"]
+    prompt = _sent(server, 0)[0]["content"]
     assert "drive at the top speed" in prompt and "stay in the leftmost lane" in prompt
     assert len(generator.records) == len(existing) + 2
     with pytest.raises(ValueError, match="outside set"):
@@ -169,18 +170,19 @@ def test_generator_label_check_drops_disagreeing_instructions_and_retries_llm_er
                 style[spec.index("lane_left")] = 1.0
             return Translation(scenario, text, style, {}, "keywords")
 
-    client = CannedClient([LLMError("timeout"), "1. Stay left and drive fast.\n2. Stay right and drive fast."])
-    generator = InstructionGenerator(client, "highway", load_instructions("highway"),
-                                     GeneratorConfig(per_target=2, max_calls=2), translator_checker(KeywordTranslator()))
-    report = generator.generate("short", "set-2", {"speed": 1, "lane_left": 1})
+    with canned_llm(["1. Stay left and drive fast.\n2. Stay right and drive fast."], fail_first=[503]) as (client, server):
+        generator = InstructionGenerator(client, "highway", load_instructions("highway"),
+                                         GeneratorConfig(per_target=2, max_calls=2), translator_checker(KeywordTranslator()))
+        report = generator.generate("short", "set-2", {"speed": 1, "lane_left": 1})
+    assert len(server.requests) == 2  # the failed call was made again
     assert [r.text for r in report.accepted] == ["Stay left and drive fast."]
     assert report.rejected == {"label check": 1} and report.calls == 2
 
 
 def test_generator_writes_tactics_for_5v5(tmp_path):
-    client = CannedClient(["1. Keep everyone behind the ball and defend the box.\n2. Sit deep, block shots, never push up."])
-    generator = InstructionGenerator(client, "grf-5v5", load_instructions("grf-5v5"), GeneratorConfig(per_target=2))
-    report = generator.generate_tactic("park_the_bus")
+    with canned_llm(["1. Keep everyone behind the ball and defend the box.\n2. Sit deep, block shots, never push up."]) as (client, _):
+        generator = InstructionGenerator(client, "grf-5v5", load_instructions("grf-5v5"), GeneratorConfig(per_target=2))
+        report = generator.generate_tactic("park_the_bus")
     assert [r.tactic for r in report.accepted] == ["park_the_bus", "park_the_bus"]
     path = tmp_path / "more.jsonl"
     write_instructions(path, generator.records)

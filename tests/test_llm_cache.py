@@ -9,7 +9,9 @@ import pytest
 
 from lcmsp.llm.base import LLMError
 from lcmsp.llm.cache import CacheKey, ReplyCache, default_cache_dir, normalise_instruction
+from lcmsp.llm.loopback import LoopbackLLMServer
 from lcmsp.llm.replay import RecordingClient, ReplayClient
+from lcmsp.llm.spec import make_client
 
 KEY = CacheKey("highway", "dtp-1/highway-v1", "tiny-model", "drive fast")
 
@@ -49,25 +51,20 @@ def test_default_dir_follows_the_environment(monkeypatch, tmp_path: Path) -> Non
     assert default_cache_dir() == tmp_path / "xdg" / "lcmsp" / "llm"
 
 
-class _Echo:
-    """Stands in for an LLM: replies with the last message, numbered."""
-
-    model = "echo-1"
-
-    def __init__(self) -> None:
-        self.calls = 0
-
-    def chat(self, messages, *, temperature=0.0, max_tokens=None) -> str:
-        self.calls += 1
-        return f"{self.calls}: {messages[-1]['content']}"
+def _numbered_echo(body: dict) -> str:
+    """The loopback LLM's answer: the last message, numbered by the requests so far."""
+    _numbered_echo.calls += 1
+    return f"{_numbered_echo.calls}: {body['messages'][-1]['content']}"
 
 
 def test_recording_then_replay_reproduces_answers_in_order(tmp_path: Path) -> None:
     transcript = tmp_path / "t.jsonl"
-    recorder = RecordingClient(_Echo(), transcript)
     first = [{"role": "user", "content": "a"}]
     second = [{"role": "user", "content": "b"}]
-    answers = [recorder.chat(first), recorder.chat(second), recorder.chat(first)]
+    _numbered_echo.calls = 0
+    with LoopbackLLMServer(_numbered_echo) as server:
+        recorder = RecordingClient(make_client(f"openai:echo-1@{server.base_url},retries=0"), transcript)
+        answers = [recorder.chat(first), recorder.chat(second), recorder.chat(first)]
     assert answers == ["1: a", "2: b", "3: a"]
     entries = [json.loads(line) for line in transcript.read_text().splitlines()]
     assert [e["reply"] for e in entries] == answers and entries[0]["model"] == "echo-1"
