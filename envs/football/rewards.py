@@ -20,14 +20,14 @@ the other, 0.5 is indifferent. Every term is shared by all players of a team
 | formation_{retreat,balanced,press} | two-player | 1 while the outfield mean x is in the back / middle / front third | 0.01 | w |
 | area_x_{back,middle,front} | single-player | 1 while the player's x is in that third | 0.01 | w |
 | area_y_{left,centre,right} | single-player | 1 while the player's y is in that channel | 0.01 | w |
-
-Thirds and channels follow ``pitch``'s boundary rule (an inner boundary
-belongs to the range on its +x / +y side), as do the success criteria.
 | shot_{goal_area,penalty_area} | all | shots from that zone; small scenarios add 5 x a goal whose last shot came from it | 0.1 (5v5), 0.2 | w |
 | move_{run,dribble,sprint} | all (sprint: 5v5) | 1 while the team's ball carrier moves that way | 0.001 (5v5), 0.01 | w |
 
 Scales were chosen so that, over a typical episode, each term is worth about
 as much as a goal: a 5v5 match lasts 3,000 steps, a small scenario 400.
+
+Thirds and channels follow ``pitch``'s boundary rule (an inner boundary
+belongs to the range on its +x / +y side), as do the success criteria.
 """
 
 from __future__ import annotations
