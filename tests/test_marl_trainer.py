@@ -199,11 +199,16 @@ def test_a_background_run_stops_on_a_signal_with_a_checkpoint(tmp_path, signum):
                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     progress = run_dir / "progress.jsonl"
     deadline = time.monotonic() + 120
-    while not (progress.exists() and progress.read_text().count("\n") >= 1):
-        assert process.poll() is None and time.monotonic() < deadline, process.stdout.read() if process.poll() else "slow"
-        time.sleep(0.2)
-    process.send_signal(signum)
-    output, _ = process.communicate(timeout=60)
+    try:
+        while not (progress.exists() and progress.read_text().count("\n") >= 1):
+            assert process.poll() is None and time.monotonic() < deadline, process.stdout.read() if process.poll() else "slow"
+            time.sleep(0.2)
+        process.send_signal(signum)
+        output, _ = process.communicate(timeout=60)
+    finally:  # a failed wait must not leave a training running in the background
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
     assert process.returncode == 130, output
     assert "checkpoint of update" in output
     saved = torch.load(run_dir / "checkpoint.pt", weights_only=False)
