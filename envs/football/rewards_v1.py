@@ -30,7 +30,7 @@ from typing import Callable
 
 from envs.football import pitch
 from envs.football.events import StepEvents
-from envs.football.rewards import FORMATION_RANGES, RewardTerm
+from envs.football.rewards import FORMATION_AREAS, RewardTerm, in_area
 
 SHAPING_GAMMA = 0.995
 """γ of the shaping terms; the v1 training recipe uses the same discount."""
@@ -39,6 +39,10 @@ GOAL_MARGIN = 1.0
 PER_STEP_SCALE = 0.01
 """Scale of every per-step style term (areas, formation, hold, move)."""
 PITCH_LENGTH, PITCH_WIDTH = 2.0, 0.84  # x in [-1, 1], y in [-0.42, 0.42]
+# Where each area lies, for the shaping terms' distances (the in-area terms use pitch.area_x / area_y).
+X_BOUNDS = {"back": (-1.0, -pitch.THIRD_X), "middle": (-pitch.THIRD_X, pitch.THIRD_X), "front": (pitch.THIRD_X, 1.0)}
+Y_BOUNDS = {"left": (-0.42, -pitch.CHANNEL_Y), "centre": (-pitch.CHANNEL_Y, pitch.CHANNEL_Y),
+            "right": (pitch.CHANNEL_Y, 0.42)}
 
 
 def _distance(value: float, bounds: tuple[float, float]) -> float:
@@ -56,20 +60,16 @@ def _shaping(axis: str, bounds: tuple[float, float], span: float) -> Callable[[S
     return value
 
 
-def _in_range(value: float, bounds: tuple[float, float]) -> float:
-    low, high = bounds
-    return float(low <= value <= high)
-
-
-def _area_terms(prefix: str, axis: str, ranges: dict[str, tuple[float, float]], span: float,
-                param_prefix: str | None = None) -> list[RewardTerm]:
-    param_prefix = param_prefix or prefix
+def _area_terms(prefix: str, axis: str, areas: dict[str, str]) -> list[RewardTerm]:
+    """The in-area term (as v0) and the shaping term of each option; ``areas``: option -> pitch area."""
+    bounds, locate, span = ((X_BOUNDS, pitch.area_x, PITCH_LENGTH) if axis == "x" else
+                            (Y_BOUNDS, pitch.area_y, PITCH_WIDTH))
     terms = []
-    for area, bounds in ranges.items():
-        param = f"{param_prefix}_{area}"
-        terms.append(RewardTerm(f"{prefix}_{area}", (lambda b: lambda e: _in_range(getattr(e, f"mean_{axis}"), b))(bounds),
-                                PER_STEP_SCALE, param))
-        terms.append(RewardTerm(f"shaping_{prefix.replace('area_', '')}_{area}", _shaping(axis, bounds, span), 1.0, param))
+    for option, area in areas.items():
+        param = f"{prefix}_{option}"
+        terms.append(RewardTerm(param, in_area(f"mean_{axis}", locate, area), PER_STEP_SCALE, param))
+        terms.append(RewardTerm(f"shaping_{prefix.replace('area_', '')}_{option}", _shaping(axis, bounds[area], span),
+                                1.0, param))
     return terms
 
 
@@ -102,8 +102,8 @@ _SHOT_SCALE = 0.2
 # Single-player: area x, area y and move type pay per step.
 TERMS_SINGLE_PLAYER_V1: tuple[RewardTerm, ...] = (
     *_BASIC,
-    *_area_terms("area_x", "x", pitch.AREA_X_RANGES, PITCH_LENGTH),
-    *_area_terms("area_y", "y", pitch.AREA_Y_RANGES, PITCH_WIDTH),
+    *_area_terms("area_x", "x", {area: area for area in pitch.AREA_X}),
+    *_area_terms("area_y", "y", {area: area for area in pitch.AREA_Y}),
     *(_shot_term(zone, _SHOT_SCALE, max_step_reward(3)) for zone in ("goal_area", "penalty_area")),
     *(_move_term(kind) for kind in ("run", "dribble")),
 )
@@ -113,7 +113,7 @@ TERMS_TWO_PLAYER_V1: tuple[RewardTerm, ...] = (
     *_BASIC,
     RewardTerm("hold_ball", lambda e: float(e.in_possession), PER_STEP_SCALE, "hold_ball"),
     RewardTerm("pass", lambda e: float(e.pass_completed), 0.3, "pass"),
-    *_area_terms("formation", "x", FORMATION_RANGES, PITCH_LENGTH),
+    *_area_terms("formation", "x", FORMATION_AREAS),
     *(_shot_term(zone, _SHOT_SCALE, max_step_reward(3)) for zone in ("goal_area", "penalty_area")),
     *(_move_term(kind) for kind in ("run", "dribble")),
 )

@@ -197,11 +197,11 @@ SUCCESS_THRESHOLDS: dict[str, dict[str, tuple[float, float]]] = {
     "speed": {"low": (17.5, 22.5), "mid": (22.5, 27.5), "high": (27.5, 32.5)},
     # Average TTC to the vehicle ahead [s], capped at the 10 s horizon.
     "ttc": {"low": (0.0, 7.5), "mid": (6.0, 9.0), "high": (8.5, 10.0)},
-    # Completed lane changes per minute. One change in a 40 s episode is 1.5 per
-    # minute, so "low" allows one (to reach a lane the style asks for); "mid" is
-    # 2-4 changes in 40 s, "high" more than 4 (the v1 reward's intervals, 10 s at
-    # 0.5 and 2.5 s at 1, allow up to 6 and 24 per minute).
-    "change_lane": {"low": (0.0, 1.5), "mid": (1.5, 6.0), "high": (6.0, math.inf)},
+    # Completed lane changes per minute. A 40 s episode's rate is a multiple of 1.5
+    # (one change), so the ranges fall between those values: "low" allows one change
+    # (to reach a lane the style asks for), "mid" two or three, "high" four or more.
+    # v1's intervals (10 s at 0.5, 2.5 s at 1) allow up to 6 and 24 per minute.
+    "change_lane": {"low": (0.0, 1.5), "mid": (3.0, 5.25), "high": (6.0, math.inf)},
     # Share of steps in the asked-for lane group: (threshold, 1]. The middle
     # group holds two of the four lanes, so it asks for more.
     "lane_left": {"on": (0.5, 1.0)},
