@@ -2,6 +2,7 @@
 # Re-measure the shipped policies as docs/results.md reports them; each study writes a report
 # folder under reports/shipped/ (tables as CSV/JSON, plots, summary.md, raw results).
 # Usage: ./scripts/evaluate_shipped.sh [highway|grf-single-player|grf-two-player|grf-5v5 ...] (default: all)
+# POLICY_SUFFIX=-v0 evaluates checkpoints/<scenario>-v0 (the first shipped policies) instead.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export SDL_VIDEODRIVER=offscreen HF_HUB_OFFLINE=1 TRANSFORMERS_OFFLINE=1
@@ -11,7 +12,13 @@ evaluate() { .venv/bin/lcmsp evaluate "$@" --workers "$WORKERS" --no-progress --
 
 [ $# -gt 0 ] || set -- highway grf-single-player grf-two-player grf-5v5
 for s in "$@"; do
-  policy="checkpoints/$s"
+  policy="checkpoints/$s${POLICY_SUFFIX:-}"
+  if [ "$s" = grf-5v5 ]; then  # a third of a match per episode: 13 parameters x 29 settings
+    evaluate controllability --scenario "$s" --policy "$policy" --episodes 2 --seeds 0 --max-steps 1000 \
+      --out "$OUT/$s-controllability"
+  else
+    evaluate controllability --scenario "$s" --policy "$policy" --episodes 4 --seeds 0,1 --out "$OUT/$s-controllability"
+  fi
   case "$s" in
     highway|grf-single-player|grf-two-player)
       if [ "$s" = highway ]; then

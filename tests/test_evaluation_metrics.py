@@ -16,10 +16,11 @@ from lcmsp.evaluation.metrics import flat_metrics, judge, succeeded
 from lcmsp.evaluation.stats import mean_std
 
 
-def highway_stats(speed=25.0, ttc=9.0, change=0.1, left=0.0, middle=1.0, right=0.0, crashed=False) -> dict:
+def highway_stats(speed=25.0, ttc=9.0, change=0.1, left=0.0, middle=1.0, right=0.0, crashed=False,
+                  changes_per_min=3.0) -> dict:
     return {"steps": 100, "average_speed_mps": speed, "average_ttc_s": ttc, "lane_change_action_ratio": change,
             "lane_change_ratio": change, "share_left": left, "share_middle": middle, "share_right": right,
-            "crashed": crashed}
+            "crashed": crashed, "lane_changes_per_min": changes_per_min}
 
 
 def football_stats(steps=100, mean_x=0.5, mean_y=0.0, moves=None, goal_zones=(), hold=0, passes=0) -> dict:
@@ -43,7 +44,9 @@ def test_highway_verdicts_follow_table_10_and_a_crash_fails_everything() -> None
     assert succeeded("highway", fast_right, highway_stats(speed=29.0, right=0.6, middle=0.4))
     assert not succeeded("highway", fast_right, highway_stats(speed=24.0, right=0.6, middle=0.4))
     assert not succeeded("highway", fast_right, highway_stats(speed=29.0, right=0.6, middle=0.4, crashed=True))
-    assert succeeded("highway", {"change_lane": 0.0}, highway_stats(change=0.02))
+    # Change Lane counts completed changes per minute; a command ratio alone decides nothing.
+    assert succeeded("highway", {"change_lane": 0.0}, highway_stats(change=0.9, changes_per_min=0.0))
+    assert not succeeded("highway", {"change_lane": 0.0}, highway_stats(change=0.0, changes_per_min=3.0))
 
 
 def test_football_verdicts_from_a_recorded_team_record() -> None:
@@ -162,20 +165,24 @@ def test_indicator_runs_fix_the_target_and_draw_the_rest() -> None:
 
 
 def test_indicator_rows_mean_and_std_over_seeds_with_scale() -> None:
-    records = [EpisodeRecord(job(study="indicators", seed=seed, param="change_lane", value=1.0), 100, False,
-                             highway_stats(change=change)) for seed, change in ((0, 0.2), (0, 0.4), (1, 0.5))]
+    records = [EpisodeRecord(job(study="indicators", seed=seed, param="lane_left", value=1.0), 100, False,
+                             highway_stats(left=left)) for seed, left in ((0, 0.2), (0, 0.4), (1, 0.5))]
     (row,) = style_eval.indicator_rows(records)
     assert row["unit"] == "%" and row["mean"] == pytest.approx((30 + 50) / 2)
     assert row["std"] == pytest.approx(np.std([30.0, 50.0], ddof=1))
+    rate = [EpisodeRecord(job(study="indicators", param="change_lane", value=1.0), 100, False,
+                          highway_stats(changes_per_min=7.5))]
+    (row,) = style_eval.indicator_rows(rate)
+    assert row["unit"] == "/min" and row["mean"] == pytest.approx(7.5)
 
 
 def test_combination_rows_per_set() -> None:
     a, b = {"speed": 1.0, "change_lane": 1.0}, {"ttc": 1.0, "lane_right": 1.0}
     records = [
         EpisodeRecord(job(study="combinations", target=a, set="set-1", label="a"), 100, False,
-                      highway_stats(speed=29.0, change=0.5)),
+                      highway_stats(speed=29.0, changes_per_min=7.5)),
         EpisodeRecord(job(study="combinations", target=a, set="set-1", label="a", episode=1), 100, False,
-                      highway_stats(speed=29.0, change=0.1)),
+                      highway_stats(speed=29.0, changes_per_min=3.0)),
         EpisodeRecord(job(study="combinations", target=b, set="set-3", label="b"), 100, False,
                       highway_stats(ttc=9.5, right=0.9, middle=0.1)),
     ]

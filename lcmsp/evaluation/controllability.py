@@ -27,13 +27,12 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from envs.styles import StyleGenerator, StyleKind, StyleSpec, get_spec
-from lcmsp.evaluation.episodes import EpisodeJob, EpisodeRecord, episode_seed
+from envs.styles import StyleKind, StyleSpec, get_spec
+from lcmsp.evaluation.episodes import EpisodeJob, EpisodeRecord
 from lcmsp.evaluation.metrics import flat_metrics
+from lcmsp.evaluation.style_eval import indicator_jobs
 
 CONTROLLABILITY = "controllability"
-FLOAT_SETTINGS = (0.0, 0.5, 1.0)
-BOOL_SETTINGS = (0.0, 1.0)
 MEETS = "meets"
 """Indicator name of "the episode met this option's Table 10 criterion" (0 or 1)."""
 
@@ -119,28 +118,10 @@ def setting_style(spec: StyleSpec, drawn: np.ndarray, name: str, value: float) -
 def controllability_jobs(scenario: str, episodes: int, seeds: Sequence[int], params: Sequence[str] | None = None,
                          first_index: int = 0) -> list[EpisodeJob]:
     """Every parameter at each of its settings, ``episodes`` per seed, the other parameters drawn at random."""
-    if episodes < 1:
-        raise ValueError(f"episodes must be at least 1, got {episodes}")
-    if not seeds:
-        raise ValueError("give at least one seed")
-    spec = get_spec(scenario)
-    names = list(params) if params else list(spec.names)
-    jobs = []
-    for name in names:
+    for name in params or ():
         response(scenario, name)
-        settings = FLOAT_SETTINGS if spec.param(name).kind is StyleKind.FLOAT else BOOL_SETTINGS
-        for value in settings:
-            key = f"{CONTROLLABILITY}:{name}:{value}"
-            for seed in seeds:
-                for episode in range(episodes):
-                    env_seed = episode_seed(seed, key, episode)
-                    drawn = StyleGenerator(spec, seed=env_seed).sample()
-                    jobs.append(EpisodeJob(
-                        index=first_index + len(jobs), scenario=scenario, study=CONTROLLABILITY,
-                        style=tuple(float(v) for v in setting_style(spec, drawn, name, value)), seed=int(seed),
-                        episode=episode, env_seed=env_seed, tags={"param": name, "value": value},
-                    ))
-    return jobs
+    return indicator_jobs(scenario, episodes, seeds, params, first_index, study=CONTROLLABILITY,
+                          set_value=setting_style)
 
 
 def indicator_value(scenario: str, param: str, stats: Mapping[str, Any]) -> float:

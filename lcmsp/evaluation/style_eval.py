@@ -19,7 +19,7 @@ Per-seed means are summarised as mean and std over seeds.
 from __future__ import annotations
 
 from collections import defaultdict
-from typing import Any, Iterable, Sequence
+from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
@@ -73,25 +73,31 @@ def baseline_style(spec: StyleSpec) -> np.ndarray:
 
 # --------------------------------------------------------------- indicators
 def indicator_jobs(
-    scenario: str, episodes: int, seeds: Sequence[int], params: Sequence[str] | None = None, first_index: int = 0
+    scenario: str, episodes: int, seeds: Sequence[int], params: Sequence[str] | None = None, first_index: int = 0,
+    study: str = INDICATORS, set_value: Callable[[StyleSpec, np.ndarray, str, float], np.ndarray] = with_value,
 ) -> list[EpisodeJob]:
-    """Table 3's runs: each parameter at each setting, the others random per episode."""
+    """Table 3's runs: each parameter at each setting, the others random per episode.
+
+    ``set_value`` puts a parameter at a setting in a drawn style (the controllability
+    study switches a Bool option's whole group off first); ``study`` names the jobs.
+    """
     _check_counts(episodes, seeds)
     spec = get_spec(scenario)
     jobs = []
     for name in _params(spec, params):
-        indicator(scenario, name)
+        if study == INDICATORS:
+            indicator(scenario, name)
         settings = FLOAT_SETTINGS if spec.param(name).kind is StyleKind.FLOAT else BOOL_SETTINGS
         for value in settings:
-            key = f"{INDICATORS}:{name}:{value}"
+            key = f"{study}:{name}:{value}"
             for seed in seeds:
                 for episode in range(episodes):
                     env_seed = episode_seed(seed, key, episode)
                     drawn = StyleGenerator(spec, seed=env_seed).sample()
                     jobs.append(EpisodeJob(
-                        index=first_index + len(jobs), scenario=scenario, study=INDICATORS,
-                        style=tuple(with_value(spec, drawn, name, value)), seed=int(seed), episode=episode,
-                        env_seed=env_seed, tags={"param": name, "value": value},
+                        index=first_index + len(jobs), scenario=scenario, study=study,
+                        style=tuple(float(v) for v in set_value(spec, drawn, name, value)), seed=int(seed),
+                        episode=episode, env_seed=env_seed, tags={"param": name, "value": value},
                     ))
     return jobs
 
