@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from collections import Counter
 
 import numpy as np
@@ -186,3 +187,84 @@ def test_generator_writes_tactics_for_5v5(tmp_path):
     write_instructions(path, generator.records)
     assert len(load_instructions("grf-5v5", path=path)) == 182
     assert isinstance(report.accepted[0], Instruction)
+
+
+# ------------------------------------------------------------- corpus scale
+# Paper Section 5 / Table 8 sizes, and the number of distinct targets the three
+# combination sets give when every combination is traversed (counted by hand:
+# highway 8 + 9 + 8 after removing the speed-only and lane-only targets the sets
+# share; single-player 47 navigate + 6 shot; two-player 15 + 8).
+PAPER_SIZES = {"highway": 810, "grf-single-player": 1760, "grf-two-player": 620}
+DISTINCT_TARGETS = {"highway": 25, "grf-single-player": 53, "grf-two-player": 23}
+SEEN_TYPES = ("normal", "long", "short", "inference")
+# Words per instruction in the shipped corpus (a few early Long ones have 14-17 words).
+WORDS = {"short": (1, 8), "normal": (4, 30), "long": (14, 90), "inference": (4, 60), "unseen": (1, 90)}
+
+
+@pytest.fixture(scope="module")
+def corpus():
+    return {scenario: load_instructions(scenario) for scenario in LOW_LEVEL_SCENARIOS}
+
+
+@pytest.mark.parametrize("scenario", LOW_LEVEL_SCENARIOS)
+def test_corpus_covers_every_target_at_the_paper_scale(corpus, scenario):
+    records = corpus[scenario]
+    assert len(records) >= PAPER_SIZES[scenario]
+    by_target: dict = {}
+    for record in records:
+        by_target.setdefault(record.target_key, Counter())[record.type] += 1
+    enumerated = {tuple(sorted(t.items())) for s in COMBINATION_SETS[scenario] for t in enumerate_targets(scenario, s)}
+    assert len(enumerated) == DISTINCT_TARGETS[scenario]
+    assert set(by_target) == enumerated  # every target of every set, and nothing else
+    for key, counts in by_target.items():
+        if counts[UNSEEN]:
+            assert counts[UNSEEN] >= 30 and set(counts) == {UNSEEN}, (key, counts)
+        else:
+            assert all(counts[kind] >= 10 for kind in SEEN_TYPES), (key, counts)
+
+
+@pytest.mark.parametrize("scenario", LOW_LEVEL_SCENARIOS)
+def test_labels_set_only_meta_behaviours_of_their_set(corpus, scenario):
+    spec = get_spec(scenario)
+    for record in corpus[scenario]:
+        behaviours = {name if name in {p.name for p in spec.float_params} else spec.group_of(name).name
+                      for name in record.target}
+        assert behaviours <= set(COMBINATION_SETS[scenario][record.set]), record.id
+
+
+@pytest.mark.parametrize("scenario", LOW_LEVEL_SCENARIOS)
+def test_no_two_instructions_differ_only_in_case_punctuation_or_spacing(corpus, scenario):
+    # Stricter than the loader's normalisation: apostrophes and hyphens vanish too ("don't" == "dont").
+    squash = [re.sub(r"[^a-z0-9]+", "", r.text.lower()) for r in corpus[scenario]]
+    repeated = [text for text, n in Counter(squash).items() if n > 1]
+    assert repeated == []
+
+
+@pytest.mark.parametrize("scenario", LOW_LEVEL_SCENARIOS)
+def test_types_keep_their_lengths(corpus, scenario):
+    for record in corpus[scenario]:
+        low, high = WORDS[record.type]
+        assert low <= len(record.text.split()) <= high, (record.id, record.text)
+
+
+@pytest.mark.parametrize("scenario", LOW_LEVEL_SCENARIOS)
+def test_corpus_reads_like_users_write(corpus, scenario):
+    records = corpus[scenario]
+    shorts = [r.text for r in records if r.type == "short"]
+    assert sum(text[0].islower() for text in shorts) >= 0.1 * len(shorts)  # typed in a hurry
+    texts = [r.text.lower() for r in records]
+    negations = sum(bool(re.search(r"\b(don't|dont|never|not|no)\b", t)) for t in texts)
+    second_person = sum(bool(re.search(r"\byou\b|\byour\b", t)) for t in texts)
+    first_person = sum(bool(re.search(r"\b(we|our|us|i|my)\b", t)) for t in texts)
+    assert min(negations, second_person, first_person) >= 0.05 * len(texts)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("scenario", LOW_LEVEL_SCENARIOS)
+def test_no_unseen_style_reaches_talars_training_part(corpus, scenario, seed):
+    records = corpus[scenario]
+    unseen = {r.target_key for r in records if r.type == UNSEEN}
+    parts = split(records, 0.8, 0.15, seed)
+    assert len(unseen) == 3
+    assert not [r.id for r in parts.train + parts.val if r.target_key in unseen]
+    assert {r.target_key for r in parts.test} >= unseen
