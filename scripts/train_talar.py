@@ -1,7 +1,14 @@
-"""Train TALAR's heads for the low-level scenarios and save them (paper appendix D.3).
+"""Train TALAR for the low-level scenarios and save the models (paper appendix D.3).
 
-    .venv/bin/python scripts/train_talar.py                      # all three, into baselines/talar/models/
+    .venv/bin/python scripts/train_talar.py                           # fine-tune all three, into baselines/talar/models/
+    .venv/bin/python scripts/train_talar.py --seeds 0,1,2 --results /tmp/talar.jsonl --no-save   # the docs' tables
+    .venv/bin/python scripts/train_talar.py --frozen --pooling pooler --seeds 0,1,2 --no-save    # the paper's frozen TALAR
     .venv/bin/python scripts/train_talar.py --scenario highway --encoder-path /models/bert-base-uncased --out /tmp/talar
+
+Runs on the CPU. Each seed sets both the split (which instructions are held
+out) and the training (initialisation, dropout, batch order); the model of the
+first seed is the one saved. With several seeds the last lines give each
+type's exact alignment as mean ± std over them.
 """
 
 from __future__ import annotations
@@ -13,10 +20,37 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from baselines.talar.encoder import EncoderConfig, FrozenEncoder  # noqa: E402
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+from baselines.talar.encoder import EncoderConfig, SentenceEncoder  # noqa: E402
 from baselines.talar.train import EmbeddingCache, TrainConfig, train_talar  # noqa: E402
 from baselines.talar.translator import MODELS_DIR  # noqa: E402
-from lcmsp.instructions import LOW_LEVEL_SCENARIOS  # noqa: E402
+from lcmsp.instructions import LOW_LEVEL_SCENARIOS, TYPES  # noqa: E402
+
+
+def _seeds(text: str) -> list[int]:
+    try:
+        seeds = [int(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--seeds takes integers separated by commas, got {text!r}") from None
+    if not seeds:
+        raise argparse.ArgumentTypeError("--seeds needs at least one seed")
+    return seeds
+
+
+def summary_rows(runs: list[dict]) -> list[str]:
+    """One line per scenario: each type's exact alignment and the total, mean ± std over the runs."""
+    rows = []
+    for scenario in dict.fromkeys(run["scenario"] for run in runs):
+        mine = [run["test"] for run in runs if run["scenario"] == scenario]
+        cells = []
+        for kind in (*TYPES, "total"):
+            values = [t["total"] if kind == "total" else t["by_type"].get(kind) for t in mine]
+            values = [v for v in values if v is not None]
+            cells.append(f"{kind} {np.mean(values):.3f}±{np.std(values):.3f}" if values else f"{kind} -")
+        rows.append(f"{scenario} ({len(mine)} seeds): " + ", ".join(cells))
+    return rows
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -24,26 +58,45 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scenario", action="append", choices=LOW_LEVEL_SCENARIOS,
                         help="scenario to train (repeatable; default: all low-level scenarios)")
     parser.add_argument("--out", type=Path, default=MODELS_DIR, help="folder for <scenario>.pt")
+    parser.add_argument("--no-save", action="store_true", help="measure only; write no model file")
     parser.add_argument("--encoder-path", default=None, help="a local BERT folder (default: packaged MiniLM)")
-    parser.add_argument("--pooling", default="pooler", choices=("pooler", "mean"))
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--split-seed", type=int, default=0)
-    parser.add_argument("--cache-dir", default=None, help="folder to cache encoder outputs in")
+    parser.add_argument("--pooling", default="mean", choices=("pooler", "mean"))
+    parser.add_argument("--frozen", action="store_true", help="train the heads alone on the frozen encoder")
+    parser.add_argument("--seeds", type=_seeds, default=[0], help="comma-separated seeds (default 0)")
+    parser.add_argument("--results", type=Path, default=None, help="append one JSON line per run to this file")
+    parser.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    parser.add_argument("--cache-dir", default=None, help="folder to cache frozen-encoder outputs in")
     args = parser.parse_args(argv)
+    torch.set_num_threads(args.threads)
 
-    encoder = FrozenEncoder(EncoderConfig(path=args.encoder_path, pooling=args.pooling))
+    encoder = SentenceEncoder(EncoderConfig(path=args.encoder_path, pooling=args.pooling))
     cache = EmbeddingCache(encoder, args.cache_dir)
-    args.out.mkdir(parents=True, exist_ok=True)
+    if not args.no_save:
+        args.out.mkdir(parents=True, exist_ok=True)
+    runs = []
     for scenario in args.scenario or LOW_LEVEL_SCENARIOS:
-        config = TrainConfig(seed=args.seed, split_seed=args.split_seed, encoder=encoder.config)
-        result = train_talar(scenario, config, cache=cache)
-        path = args.out / f"{scenario}.pt"
-        result.model.save(path)
-        print(json.dumps({
-            "scenario": scenario, "saved": str(path), "bytes": path.stat().st_size, "epochs": result.epochs,
-            "best_val_loss": round(result.best_val_loss, 4), "test": result.test.to_json(),
-            "majority_test_total": round(result.majority_test.accuracy(), 4),
-        }))
+        for index, seed in enumerate(args.seeds):
+            config = TrainConfig(seed=seed, split_seed=seed, encoder=encoder.config)
+            if args.frozen:
+                config.finetune = None
+            result = train_talar(scenario, config, cache=cache)
+            run = {
+                "scenario": scenario, "seed": seed, "pooling": args.pooling,
+                "encoder": "frozen" if args.frozen else "fine-tuned", "epochs": result.epochs,
+                "best_val_loss": round(result.best_val_loss, 4), "seconds": round(result.seconds, 1),
+                "test": result.test.to_json(), "majority_test_total": round(result.majority_test.accuracy(), 4),
+            }
+            if index == 0 and not args.no_save:
+                path = args.out / f"{scenario}.pt"
+                result.model.save(path)
+                run.update(saved=str(path), bytes=path.stat().st_size)
+            runs.append(run)
+            print(json.dumps(run), flush=True)
+            if args.results is not None:
+                with args.results.open("a", encoding="utf-8") as handle:
+                    handle.write(json.dumps(run) + "\n")
+    if len(args.seeds) > 1:
+        print("\n".join(summary_rows(runs)))
     return 0
 
 

@@ -1,4 +1,4 @@
-"""TALAR: frozen encoder offline, heads from the spec, training, the model file, the translator."""
+"""TALAR: the encoder offline, heads from the spec, frozen and fine-tuned training, the model file, the translator."""
 
 from __future__ import annotations
 
@@ -9,11 +9,15 @@ import numpy as np
 import pytest
 import torch
 
-from baselines.talar.encoder import EncoderConfig, FrozenEncoder
+from baselines.talar.adapter import LoraSettings
+from baselines.talar.encoder import EncoderConfig, SentenceEncoder
 from baselines.talar.model import build_heads, load_model
-from baselines.talar.train import EmbeddingCache, TrainConfig, majority_classes, head_labels, score, train_talar
+from baselines.talar.train import (
+    EmbeddingCache, FinetuneConfig, TrainConfig, head_labels, majority_classes, score, train_talar,
+)
 from baselines.talar.translator import TalarTranslator, default_model_path
 from envs.styles import get_spec
+from lcmsp.demo import DEFAULT_INSTRUCTIONS
 from lcmsp.instructions import LOW_LEVEL_SCENARIOS, UNSEEN, load_instructions, split
 from lcmsp.translator import degree_keys, make_translator
 
@@ -28,7 +32,7 @@ def encoder():
         patch.setenv("HF_HUB_OFFLINE", "1")
         patch.setattr(socket.socket, "connect", refuse)
         patch.setattr(socket, "create_connection", refuse)
-        loaded = FrozenEncoder()
+        loaded = SentenceEncoder()
         vectors = loaded.encode(["Drive fast in the left lane.", "Park the bus."])
     yield loaded, vectors
 
@@ -37,7 +41,7 @@ def encoder():
 def highway_run(encoder):
     enc, _ = encoder
     cache = EmbeddingCache(enc)
-    return train_talar("highway", TrainConfig(), cache=cache), cache
+    return train_talar("highway", TrainConfig(finetune=None), cache=cache), cache
 
 
 def test_encoder_loads_offline_and_is_frozen(encoder):
@@ -52,9 +56,9 @@ def test_encoder_loads_offline_and_is_frozen(encoder):
 
 def test_encoder_rejects_a_folder_that_is_not_a_model(tmp_path):
     with pytest.raises(ValueError, match="not a model folder"):
-        FrozenEncoder(EncoderConfig(path=str(tmp_path)))
+        SentenceEncoder(EncoderConfig(path=str(tmp_path)))
     with pytest.raises(ValueError, match="unknown pooling"):
-        FrozenEncoder(EncoderConfig(pooling="max"))
+        SentenceEncoder(EncoderConfig(pooling="max"))
 
 
 @pytest.mark.parametrize("scenario", LOW_LEVEL_SCENARIOS + ("grf-5v5",))
@@ -146,9 +150,10 @@ def test_bad_input_gets_a_clear_error_or_a_reported_truncation(highway_run, enco
 
 @pytest.mark.parametrize("scenario", LOW_LEVEL_SCENARIOS)
 def test_shipped_model_translates_offline_above_chance(scenario):
-    assert default_model_path(scenario).stat().st_size < 300_000
+    assert default_model_path(scenario).stat().st_size < 5_000_000  # adapters and heads, not an encoder copy
     translator = make_translator("talar", scenario=scenario)
     model = translator.model
+    assert model.finetuned and translator.encoder.adapted
     records = load_instructions(scenario)
     parts = split(records, model.meta["train_fraction"], model.meta["val_fraction"], model.meta["split_seed"])
     translations = translator.translate_many(scenario, [r.text for r in parts.test])
@@ -165,3 +170,54 @@ def test_make_translator_reports_bad_options():
         make_translator("talar", scenario="highway", temperature=0.3)
     with pytest.raises(ValueError, match="no TALAR model is shipped for 'grf-5v5'"):
         make_translator("talar", scenario="grf-5v5")
+
+
+@pytest.fixture(scope="module")
+def tiny_finetune(encoder):
+    """A seconds-long fine-tuning run: set-1 of highway, one epoch, adapters on the top block only."""
+    enc, _ = encoder
+    records = [r for r in load_instructions("highway") if r.set == "set-1" and r.type != UNSEEN]
+    config = TrainConfig(finetune=FinetuneConfig(lora=LoraSettings(rank=4, layers=(5,)), max_epochs=1, patience=1))
+    return train_talar("highway", config, records=records, cache=EmbeddingCache(enc)), records
+
+
+def test_finetuning_trains_adapters_only_and_leaves_the_packaged_encoder_alone(tiny_finetune, encoder):
+    result, _ = tiny_finetune
+    enc, vectors = encoder
+    state = result.model.adapter["state"]
+    assert state and all("lora_" in name and ".layer.5." in name for name in state)
+    # rank 4 on query, key, value and the three dense layers of one block: 4 * (384 + 384) each, but
+    # intermediate (384 -> 1536) and output (1536 -> 384) have 4 * (384 + 1536).
+    assert sum(t.numel() for t in state.values()) == 4 * 4 * 768 + 2 * 4 * 1920
+    assert any(float(t.abs().sum()) > 0 for name, t in state.items() if "lora_B" in name)  # B starts at 0: it trained
+    assert result.model.encoder == enc.identity  # the identity of the packaged encoder it started from
+    np.testing.assert_allclose(enc.encode(["Drive fast in the left lane."])[0], vectors[0], atol=1e-5)
+    tuned = result.encoder.encode(["Drive fast in the left lane."])[0]
+    assert not np.allclose(tuned, vectors[0], atol=1e-3)
+
+
+def test_finetuned_model_file_loads_over_the_packaged_encoder(tiny_finetune, tmp_path):
+    result, records = tiny_finetune
+    path = tmp_path / "highway.pt"
+    result.model.save(path)
+    assert path.stat().st_size < 500_000
+    loaded = load_model(path)
+    assert loaded.finetuned and loaded.meta["finetuned"] is True
+    translator = TalarTranslator.from_options("highway", model_path=str(path))
+    texts = [r.text for r in records[:40]]
+    # The file's adapters, merged into a fresh packaged encoder, reproduce the trained encoder.
+    np.testing.assert_allclose(translator.encoder.encode(texts), result.encoder.encode(texts), atol=1e-4)
+    trained = TalarTranslator(result.model, result.encoder).translate_many("highway", texts)
+    assert [t.degrees for t in translator.translate_many("highway", texts)] == [t.degrees for t in trained]
+    with pytest.raises(ValueError, match="fine-tuned model, but the encoder given has no adapters"):
+        TalarTranslator(loaded, SentenceEncoder(EncoderConfig(pooling=result.model.encoder["pooling"])))
+
+
+@pytest.mark.parametrize("scenario", LOW_LEVEL_SCENARIOS)
+def test_shipped_model_translates_the_demo_defaults_to_their_labels(scenario):
+    translator = make_translator("talar", scenario=scenario)
+    records = {r.id: r for r in load_instructions(scenario)}
+    for record_id in DEFAULT_INSTRUCTIONS[scenario]:
+        record = records[record_id]
+        translation = translator.translate(scenario, record.text)
+        assert np.array_equal(translation.style, record.style()), (record.text, translation.reasoning)

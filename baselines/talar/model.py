@@ -14,7 +14,9 @@ a hand-written list, and every class is a *degree* of the shared degree table
 A saved model is one small ``.pt`` file holding plain tensors and strings
 (loadable with ``torch.load(weights_only=True)`` and this module alone): the
 head weights, the scenario, the spec version and head layout it was trained
-for, and the identity of the frozen encoder that produced its inputs.
+for, the identity of the packaged encoder it starts from and, for a
+fine-tuned model, the encoder's LoRA adapters (:mod:`baselines.talar.adapter`).
+Format 1 files (frozen-encoder heads only) still load.
 """
 
 from __future__ import annotations
@@ -31,7 +33,8 @@ from envs.styles import StyleSpec, get_spec
 from lcmsp.translator import FLOAT_DEGREES, NO_PREFERENCE
 
 FORMAT = "lcmsp-talar-heads"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+_READABLE_VERSIONS = (1, 2)
 FLOAT_CLASS_DEGREES: tuple[int, ...] = (0, FLOAT_DEGREES // 2, FLOAT_DEGREES)
 FLOAT_CLASS_LABELS: tuple[str, ...] = ("low", "neutral", "high")
 
@@ -142,9 +145,15 @@ class TalarModel:
     spec_version: int
     heads: TalarHeads
     encoder: dict[str, Any]
-    """The encoder identity (:attr:`FrozenEncoder.identity`) the heads were trained on."""
+    """The identity of the packaged encoder (:attr:`SentenceEncoder.identity`) the model starts from."""
     meta: dict[str, Any]
     """Training facts kept for reports: split seed and fractions, accuracies."""
+    adapter: dict[str, Any] | None = None
+    """For a fine-tuned encoder: ``{"settings": LoraSettings.to_json(), "state": {name: tensor}}``; None when frozen."""
+
+    @property
+    def finetuned(self) -> bool:
+        return self.adapter is not None
 
     def save(self, path: str | Path) -> None:
         torch.save(
@@ -159,6 +168,9 @@ class TalarModel:
                 "encoder": dict(self.encoder),
                 "meta": dict(self.meta),
                 "state_dict": {k: v.detach().clone() for k, v in self.heads.state_dict().items()},
+                "adapter_settings": dict(self.adapter["settings"]) if self.adapter else None,
+                "adapter_state": {k: v.detach().clone() for k, v in self.adapter["state"].items()}
+                if self.adapter else None,
             },
             Path(path),
         )
@@ -175,8 +187,10 @@ def load_model(path: str | Path, spec: StyleSpec | None = None) -> TalarModel:
         raise ValueError(f"{path} is not a TALAR model file ({error.__class__.__name__}: {error})") from None
     if not isinstance(blob, Mapping) or blob.get("format") != FORMAT:
         raise ValueError(f"{path} is not a TALAR model file (format {blob.get('format') if isinstance(blob, Mapping) else None!r})")
-    if blob.get("format_version") != FORMAT_VERSION:
-        raise ValueError(f"{path} has TALAR file format {blob.get('format_version')}; this code reads {FORMAT_VERSION}")
+    if blob.get("format_version") not in _READABLE_VERSIONS:
+        raise ValueError(
+            f"{path} has TALAR file format {blob.get('format_version')}; this code reads {', '.join(map(str, _READABLE_VERSIONS))}"
+        )
     scenario = blob["scenario"]
     spec = spec or get_spec(scenario)
     if spec.scenario != scenario:
@@ -191,4 +205,7 @@ def load_model(path: str | Path, spec: StyleSpec | None = None) -> TalarModel:
     module = TalarHeads(int(blob["input_dim"]), heads, HeadsConfig(**blob["heads_config"]))
     module.load_state_dict(blob["state_dict"])
     module.eval()
-    return TalarModel(scenario, int(blob["spec_version"]), module, dict(blob["encoder"]), dict(blob["meta"]))
+    adapter = None
+    if blob.get("adapter_state"):
+        adapter = {"settings": dict(blob["adapter_settings"]), "state": dict(blob["adapter_state"])}
+    return TalarModel(scenario, int(blob["spec_version"]), module, dict(blob["encoder"]), dict(blob["meta"]), adapter)

@@ -2,7 +2,8 @@
 
 ``make_translator("talar", scenario=...)`` builds a :class:`TalarTranslator`
 from the model shipped in ``baselines/talar/models/<scenario>.pt`` and the
-packaged MiniLM encoder; ``model_path`` and ``encoder_path`` name others.
+packaged MiniLM encoder, with the model's fine-tuned adapters merged into it;
+``model_path`` and ``encoder_path`` name others.
 """
 
 from __future__ import annotations
@@ -10,7 +11,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Sequence
 
-from baselines.talar.encoder import EncoderConfig, FrozenEncoder, check_instruction
+from baselines.talar.adapter import LoraSettings
+from baselines.talar.encoder import EncoderConfig, SentenceEncoder, check_instruction
 from baselines.talar.model import TalarModel, load_model
 from envs.styles import get_spec
 from lcmsp.translator import Translation, degrees_to_style
@@ -24,9 +26,15 @@ def default_model_path(scenario: str) -> Path:
     return MODELS_DIR / f"{scenario}.pt"
 
 
-def check_encoder(model: TalarModel, encoder: FrozenEncoder) -> None:
-    """Refuse an encoder other than the one the heads were trained on."""
+def check_encoder(model: TalarModel, encoder: SentenceEncoder) -> None:
+    """Refuse an encoder other than the one the heads were trained on, or one adapted already."""
     trained, given = model.encoder, encoder.identity
+    if model.finetuned != encoder.adapted:
+        state = "fine-tuned" if model.finetuned else "frozen-encoder"
+        raise ValueError(
+            f"the TALAR model for {model.scenario} is a {state} model, but the encoder given "
+            f"{'has' if encoder.adapted else 'has no'} adapters; build it with TalarTranslator.from_options"
+        )
     if trained.get("pooling", "pooler") != given["pooling"]:
         raise ValueError(
             f"the TALAR heads for {model.scenario} were trained on {trained.get('pooling')!r} pooling, "
@@ -41,11 +49,11 @@ def check_encoder(model: TalarModel, encoder: FrozenEncoder) -> None:
 
 
 class TalarTranslator:
-    """Instruction -> frozen encoder pooler output -> trained heads -> degree table -> style."""
+    """Instruction -> encoder (fine-tuned or frozen) -> trained heads -> degree table -> style."""
 
     name = "talar"
 
-    def __init__(self, model: TalarModel, encoder: FrozenEncoder) -> None:
+    def __init__(self, model: TalarModel, encoder: SentenceEncoder) -> None:
         check_encoder(model, encoder)
         self.model = model
         self.encoder = encoder
@@ -76,7 +84,10 @@ class TalarTranslator:
             raise ValueError(f"{path} holds a TALAR model for {model.scenario!r}, not {scenario!r}")
         config = EncoderConfig(path=encoder_path, pooling=str(model.encoder.get("pooling", "pooler")))
         config.max_tokens = int(max_tokens or model.meta.get("max_tokens", config.max_tokens))
-        return cls(model, FrozenEncoder(config))
+        encoder = SentenceEncoder(config)
+        if model.adapter is not None:
+            encoder.load_adapter(LoraSettings.from_json(model.adapter["settings"]), model.adapter["state"])
+        return cls(model, encoder)
 
     def translate(self, scenario: str, instruction: str) -> Translation:
         """Classify one instruction into a degree table and its style."""
