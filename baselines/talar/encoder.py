@@ -135,11 +135,14 @@ class SentenceEncoder:
 
     def pool(self, tokens: Any):
         """One vector per row of ``tokens`` (a tensor that carries gradients while fine-tuning)."""
-        output = self.model(**tokens)
+        return self._pooled(self.model(**tokens).last_hidden_state, tokens["attention_mask"])
+
+    def _pooled(self, last_hidden, mask):
+        """The configured pooling of the last hidden states: BERT's pooler, or the masked mean."""
         if self.config.pooling == "pooler":
-            return output.pooler_output
-        mask = tokens["attention_mask"].unsqueeze(-1).to(output.last_hidden_state.dtype)
-        return (output.last_hidden_state * mask).sum(dim=1) / mask.sum(dim=1)
+            return self._bert().pooler(last_hidden)
+        weights = mask.unsqueeze(-1).to(last_hidden.dtype)
+        return (last_hidden * weights).sum(dim=1) / weights.sum(dim=1)
 
     def _bert(self):
         """The BERT module itself (inside the adapter wrapper while fine-tuning)."""
@@ -179,10 +182,7 @@ class SentenceEncoder:
         attention = create_bidirectional_mask(config=bert.config, inputs_embeds=hidden, attention_mask=mask)
         for block in bert.encoder.layer[layer:]:
             hidden = block(hidden, attention)
-        if self.config.pooling == "pooler":
-            return bert.pooler(hidden)
-        weights = mask.unsqueeze(-1).to(hidden.dtype)
-        return (hidden * weights).sum(dim=1) / weights.sum(dim=1)
+        return self._pooled(hidden, mask)
 
     def encode_checked(self, texts: Sequence[str]) -> tuple[np.ndarray, list[bool]]:
         """Sentence vectors (n, dim) float32, and for each text whether it was truncated."""
