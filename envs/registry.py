@@ -10,9 +10,9 @@ default models) need one ``Box`` per agent, so :class:`FlatObservationEnv`
 concatenates each agent's dict observation as ``[observation | style |
 action_mask]`` (float32). The mask is the last ``action_space(agent).n``
 values, exactly 0.0 or 1.0; :meth:`FlatObservationEnv.split` gives the dict
-back. ``flat_parallel_env(name, **kwargs)`` builds one that can be pickled: the
-engine cannot, so a pickled copy is a fresh env rebuilt from ``name`` and
-``kwargs`` (what SuperSuit's ``concat_vec_envs_v1`` does with its argument).
+back. ``flat_parallel_env(name, **kwargs)`` builds one. Like the plain env, it
+pickles as its recipe (a copy is a fresh env built from the same arguments),
+which is what SuperSuit's ``concat_vec_envs_v1`` does with its argument.
 
 Array-based collectors (TorchRL's ``PettingZooWrapper``) need infos with the
 same keys and shapes at every reset and step: :class:`ArrayInfoEnv` gives
@@ -57,18 +57,18 @@ def aec_env(name: str, **kwargs: Any) -> AECEnv:
 
 
 def flat_parallel_env(name: str, **kwargs: Any) -> FlatObservationEnv:
-    """The scenario ``name`` with flat ``Box`` observations; picklable (see the module docstring)."""
-    return FlatObservationEnv(parallel_env(name, **kwargs), recipe=(name, dict(kwargs)))
+    """The scenario ``name`` with flat ``Box`` observations (see the module docstring)."""
+    return FlatObservationEnv(parallel_env(name, **kwargs))
 
 
-def torchrl_env(name: str, seed: int | None = None, return_state: bool = True, **kwargs: Any):
+def torchrl_env(name: str, seed: int | None = None, return_state: bool = True, device: Any = "cpu", **kwargs: Any):
     """The scenario ``name`` as a TorchRL ``PettingZooWrapper`` (one group of agents, masks in ``action_mask``)."""
     try:
         from torchrl.envs import PettingZooWrapper
     except ImportError as error:
         raise ImportError("torchrl is not installed: pip install -e '.[ray]'") from error
     return PettingZooWrapper(env=ArrayInfoEnv(parallel_env(name, **kwargs)), return_state=return_state,
-                             categorical_actions=True, seed=seed)
+                             categorical_actions=True, seed=seed, device=device)
 
 
 class ArrayInfoEnv(BaseParallelWrapper):
@@ -103,10 +103,8 @@ class ArrayInfoEnv(BaseParallelWrapper):
 class FlatObservationEnv(BaseParallelWrapper):
     """Each agent's ``{"observation", "action_mask", "style"}`` as one float32 vector, in ``FLAT_KEYS`` order."""
 
-    def __init__(self, env: ParallelEnv, recipe: tuple[str, dict[str, Any]] | None = None) -> None:
-        """``recipe`` (a name and kwargs for :func:`parallel_env`) is what a pickled copy is rebuilt from."""
+    def __init__(self, env: ParallelEnv) -> None:
         super().__init__(env)
-        self._recipe = recipe
         first = env.possible_agents[0]
         inner = env.observation_space(first)
         if not isinstance(inner, spaces.Dict) or set(inner.spaces) != set(FLAT_KEYS):
@@ -121,11 +119,8 @@ class FlatObservationEnv(BaseParallelWrapper):
         self._flat_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
 
     def __reduce__(self):
-        if self._recipe is None:
-            raise TypeError("the football engine cannot be pickled; build the env with "
-                            "envs.registry.flat_parallel_env(name, **kwargs) to pickle it as its recipe")
-        name, kwargs = self._recipe
-        return (functools.partial(flat_parallel_env, name, **kwargs), ())
+        # A copy wraps a copy of the inner env (the football env pickles as its recipe).
+        return (type(self), (self.env,))
 
     @functools.lru_cache(maxsize=None)
     def observation_space(self, agent: str) -> spaces.Box:

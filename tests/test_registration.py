@@ -178,9 +178,9 @@ def test_flat_env_pickles_as_its_recipe():
     illegal = int(np.flatnonzero(copy.split(obs[agent])["action_mask"] == 0)[0])
     _, _, _, _, infos = copy.step({agent: illegal})
     assert infos[agent]["replaced_action"] == illegal  # the copy kept invalid_action="idle"
-    with pytest.raises(TypeError, match="flat_parallel_env"):
-        pickle.dumps(registry.FlatObservationEnv(registry.parallel_env("grf_single_player_v0")))
-    for e in (env, copy):
+    wrapped = pickle.loads(pickle.dumps(registry.FlatObservationEnv(registry.parallel_env("grf_single_player_v0"))))
+    assert wrapped.observation_space(agent) == env.observation_space(agent)
+    for e in (env, copy, wrapped):
         e.close()
 
 

@@ -18,10 +18,16 @@ mirrored here too (gfootball does the same in ``FootballEnv._get_actions``).
 Custom scenarios are registered as in-memory modules under
 ``gfootball.scenarios.<level>``, which is where gfootball's scenario builder
 imports them from; nothing is written into site-packages.
+
+gfootball imports gym, whose 0.26.2 release prints a "Gym has been
+unmaintained" notice on every import with no switch to turn it off; the first
+import here drops that notice and passes on anything else written to stderr.
 """
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 import sys
 import types
@@ -54,8 +60,34 @@ STALL_STEPS = 20  # steps of stopped play after which a restart is forced
 _SHORT_PASS, _LEFT, _RIGHT = 11, 1, 5
 
 
+def import_gym_quietly() -> None:
+    """Import gym (for gfootball) without its deprecation notice; any other stderr output is passed on."""
+    if "gym" in sys.modules:
+        return
+    captured = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(captured):
+            import gym  # noqa: F401
+    except ImportError:
+        pass  # gfootball's own import reports what is missing
+    finally:
+        sys.stderr.write(without_gym_notice(captured.getvalue()))
+
+
+def without_gym_notice(text: str) -> str:
+    """``text`` less gym's "Gym has been unmaintained" notices (the texts gym_notices holds)."""
+    try:
+        from gym_notices.notices import notices
+    except ImportError:
+        return text
+    for notice in set(notices.values()):
+        text = text.replace(notice + "\n", "")
+    return text
+
+
 def register_scenario(level: str, build_scenario: Callable[[Any], None]) -> None:
     """Make ``build_scenario(builder)`` loadable by gfootball as ``level``."""
+    import_gym_quietly()
     import gfootball.scenarios  # noqa: F401  (the parent package must be imported first)
 
     name = f"gfootball.scenarios.{level}"
@@ -70,6 +102,7 @@ class Engine:
     """One gfootball engine with ``n_left`` and ``n_right`` agent-controlled players."""
 
     def __init__(self, level: str, n_left: int, n_right: int) -> None:
+        import_gym_quietly()
         try:
             from gfootball.env import config as gf_config
             from gfootball.env import football_env_core

@@ -19,6 +19,13 @@ Styles: ``reset(options={"style": S})`` gives every team style ``S``;
 single agents. ``S`` is a vector or a dict of named parameters (missing
 names neutral). Whatever is not given is drawn by the style generator, one
 style per team. :meth:`set_style` changes a style mid-episode.
+
+``render_mode="rgb_array"`` makes :meth:`render` return the 2D top-down
+drawing of :mod:`envs.football.render` (needs Pillow), captioned with
+``team_0``'s style. The engine cannot be pickled, so the env pickles as its
+recipe: a copy (``pickle``, ``copy.deepcopy``, SuperSuit's vector envs,
+multiprocessing, Ray) is a fresh env built from the same scenario and
+constructor arguments, not yet reset.
 """
 
 from __future__ import annotations
@@ -27,6 +34,7 @@ import functools
 import warnings
 from typing import Any, Mapping
 
+import gymnasium
 import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
@@ -35,6 +43,7 @@ from envs.football.engine import ACTION_NAMES, BUILTIN_AI_ACTION, N_ACTIONS, Eng
 from envs.football.events import EventDetector
 from envs.football.features import FeatureEncoder, FeatureLayout
 from envs.football.metrics import TeamStats
+from envs.football.render import FootballFrame, FootballRenderer, caption_text
 from envs.football.rewards import RewardModel
 from envs.football.scenarios import FootballScenario, episode_plan, random_layout
 from envs.football.team_view import team_view
@@ -48,7 +57,7 @@ _KNOWN_OPTIONS = {"style", "styles", "opponent_difficulty"}
 class FootballStyleEnv(ParallelEnv):
     """A GRF scenario with style-weighted, named reward terms for every agent."""
 
-    metadata = {"render_modes": [], "is_parallelizable": True}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10, "is_parallelizable": True}
 
     def __init__(
         self,
@@ -67,7 +76,10 @@ class FootballStyleEnv(ParallelEnv):
             invalid_action: ``"raise"`` (an illegal action is a ``ValueError``)
                 or ``"idle"`` (it is replaced by idle and reported in
                 ``infos[agent]["replaced_action"]``).
+            render_mode: ``None`` or ``"rgb_array"`` (one step is 100 ms of game time: 10 frames per second).
         """
+        self._init_kwargs = {"opponent": opponent, "opponent_difficulty": opponent_difficulty,
+                             "invalid_action": invalid_action, "render_mode": render_mode}
         opponent = opponent or ("agents" if scenario.both_teams_can_be_agents else "builtin_ai")
         if opponent not in OPPONENTS:
             raise ValueError(f"opponent must be one of {OPPONENTS}, got {opponent!r}")
@@ -75,11 +87,12 @@ class FootballStyleEnv(ParallelEnv):
             raise ValueError(f"{scenario.name}: the opposing team is always the built-in AI; use opponent='builtin_ai'")
         if invalid_action not in INVALID_ACTIONS:
             raise ValueError(f"invalid_action must be one of {INVALID_ACTIONS}, got {invalid_action!r}")
-        if render_mode is not None:
-            raise ValueError(f"{scenario.name} has no render modes; replays are drawn from recorded observations")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         self.scenario = scenario
         self.spec = get_spec(scenario.spec_name)
-        self.render_mode = None
+        self.render_mode = render_mode
+        self._renderer: FootballRenderer | None = None
         self._invalid_action = invalid_action
         self._plan = episode_plan(scenario)
         self._difficulty = self._check_difficulty(opponent_difficulty)
@@ -110,6 +123,15 @@ class FootballStyleEnv(ParallelEnv):
         self._stats: list[TeamStats] = [TeamStats(), TeamStats()]
         self._ai_actions = [np.full(n, BUILTIN_AI_ACTION, dtype=np.int64),
                             np.full(n_right, BUILTIN_AI_ACTION, dtype=np.int64)]
+
+    def __reduce__(self):
+        from envs import registry
+
+        name = self.scenario.name
+        if name in registry.FOOTBALL_ENVS and registry.football_module(name).SCENARIO is self.scenario:
+            # By name: the scenario's reward terms are lambdas, which the standard pickle cannot store.
+            return (functools.partial(registry.parallel_env, name, **self._init_kwargs), ())
+        return (functools.partial(type(self), self.scenario, **self._init_kwargs), ())
 
     @staticmethod
     def _check_difficulty(difficulty: float) -> float:
@@ -191,6 +213,9 @@ class FootballStyleEnv(ParallelEnv):
         views = [team_view(raw, 0), team_view(raw, 1)]
         self._events.step(views, match_over=False)
         self._views = views
+        if self.render_mode is not None:
+            self._renderer = FootballRenderer(self.team_side("team_0"))
+            self._renderer.observe(FootballFrame.from_raw(raw, self._engine.steps))
         observations = self._observe(views)
         infos = {agent: {"team": self.teams[self._agent_team[agent]],
                          "side": ("left", "right")[self._team_side[self._agent_team[agent]]]}
@@ -209,6 +234,8 @@ class FootballStyleEnv(ParallelEnv):
 
         views = [team_view(raw, 0), team_view(raw, 1)]
         self._views = views
+        if self._renderer is not None:
+            self._renderer.observe(FootballFrame.from_raw(raw, self._engine.steps))
         side_events = self._events.step(views, match_over=done)
         # Stats and events by team (team_1 is tracked even when the built-in AI plays it).
         team_events = [side_events[self._team_side[0]], side_events[self._team_side[1]]]
@@ -282,6 +309,17 @@ class FootballStyleEnv(ParallelEnv):
                 observations[agent] = {"observation": features[offset], "action_mask": masks[offset],
                                        "style": styles[offset].copy()}
         return observations
+
+    # ------------------------------------------------------------- rendering
+    def render(self) -> np.ndarray | None:
+        """The latest frame as an RGB array (height, width, 3), with ``render_mode="rgb_array"``."""
+        if self.render_mode is None:
+            gymnasium.logger.warn(f"{self.scenario.name}.render() draws nothing: build the env with render_mode='rgb_array'")
+            return None
+        if self._renderer is None:
+            raise ValueError(f"{self.scenario.name}: call reset() before render()")
+        self._renderer.caption = "team_0 " + caption_text(None, self.spec.to_dict(self._styles[0]))
+        return self._renderer.render(FootballFrame.from_raw(self._engine.last_observation, self._engine.steps))
 
     # ------------------------------------------------------------- state
     def state(self) -> np.ndarray:

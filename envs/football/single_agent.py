@@ -28,6 +28,10 @@ Illegal actions are replaced by idle by default (``invalid_action="idle"``,
 reported in ``info["players"][agent]["replaced_action"]``), since gymnasium
 code expects every action of the space to be accepted; sample legal ones with
 ``env.action_space.sample(mask=...)``, or build with ``invalid_action="raise"``.
+:meth:`FootballTeamEnv.action_masks` gives the latest mask in the flat form
+sb3-contrib's ``MaskablePPO`` reads (the players' rows one after another).
+
+``render_mode="rgb_array"`` draws the pitch from above (``FootballStyleEnv.render``).
 """
 
 from __future__ import annotations
@@ -46,7 +50,7 @@ TEAM = "team_0"
 class FootballTeamEnv(gym.Env):
     """A football scenario as a gymnasium env whose one agent controls every outfield player of ``team_0``."""
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(
         self,
@@ -60,13 +64,12 @@ class FootballTeamEnv(gym.Env):
             scenario: a name of :data:`envs.registry.FOOTBALL_ENVS`.
             opponent_difficulty: the built-in AI's difficulty in [0, 1].
             invalid_action: ``"idle"`` or ``"raise"``, as in ``FootballStyleEnv``.
+            render_mode: ``None`` or ``"rgb_array"``.
         """
         super().__init__()
-        if render_mode is not None:
-            raise ValueError(f"{scenario} has no render modes; replays are drawn from recorded observations")
-        self.render_mode = None
         self.parallel_env = parallel_env(scenario, opponent="builtin_ai", opponent_difficulty=opponent_difficulty,
-                                         invalid_action=invalid_action)
+                                         invalid_action=invalid_action, render_mode=render_mode)
+        self.render_mode = render_mode
         self.players = list(self.parallel_env.possible_agents)
         player_space = self.parallel_env.observation_space(self.players[0])
         n_actions = int(self.parallel_env.action_space(self.players[0]).n)
@@ -80,12 +83,14 @@ class FootballTeamEnv(gym.Env):
                 key: _stacked(box, len(self.players)) for key, box in player_space.spaces.items()
             })
             self.action_space = spaces.MultiDiscrete([n_actions] * len(self.players))
+        self._last_observation: dict[str, np.ndarray] | None = None
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Start an episode; ``options`` takes ``"style"`` and ``"styles"`` as the PettingZoo env does."""
         super().reset(seed=seed)
         observations, infos = self.parallel_env.reset(seed=seed, options=options)
-        return self._team_observation(observations), {"side": infos[self.players[0]]["side"], "players": infos}
+        self._last_observation = self._team_observation(observations)
+        return self._last_observation, {"side": infos[self.players[0]]["side"], "players": infos}
 
     def step(self, action):
         """One step (100 ms of game time) with one action per player; terminated at the end of the match or a goal."""
@@ -102,7 +107,18 @@ class FootballTeamEnv(gym.Env):
             info["episode_metrics"] = infos[self.players[0]]["episode_metrics"]
         reward = float(np.mean([rewards[agent] for agent in self.players]))
         terminated = all(terminations.values())
-        return self._team_observation(observations), reward, terminated, False, info
+        self._last_observation = self._team_observation(observations)
+        return self._last_observation, reward, terminated, False, info
+
+    def action_masks(self) -> np.ndarray:
+        """Which actions are legal now, as bools: (19,), or every player's 19 one after another (sb3-contrib's form)."""
+        if self._last_observation is None:
+            raise ValueError("action_masks() needs an observation: call reset() first")
+        return self._last_observation["action_mask"].reshape(-1).astype(bool)
+
+    def render(self) -> np.ndarray | None:
+        """The latest frame as an RGB array, with ``render_mode="rgb_array"``."""
+        return self.parallel_env.render()
 
     def close(self) -> None:
         self.parallel_env.close()
