@@ -5,13 +5,18 @@ needs: the config, network and optimizer states, the RNG states, the opponent
 pool and the counters. ``policy.pt`` holds only what acting needs (network
 weights and dimensions, scenario, style-spec version): it is the file to ship.
 Both are written to a temporary file in the same folder and renamed over the
-old one, so a crash mid-write leaves the previous file intact.
+old one, so a crash mid-write leaves the previous file intact. Training keeps
+the checkpoint before the newest as ``checkpoint.prev.pt``; a resume whose
+newest checkpoint is unreadable (a truncated copy) warns and continues from
+it (:func:`load_resume_checkpoint`). A file that cannot be read is a
+:class:`CheckpointError` naming the file and what to do.
 """
 
 from __future__ import annotations
 
 import os
 import tempfile
+import warnings
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -23,11 +28,18 @@ from marl.config import NetworkConfig
 from marl.networks import StyleActorCritic
 
 CHECKPOINT = "checkpoint.pt"
+PREVIOUS_CHECKPOINT = "checkpoint.prev.pt"
+DAMAGED_CHECKPOINT = "checkpoint.damaged.pt"
 POLICY = "policy.pt"
 FORMAT_VERSION = 1
 
 
-def atomic_save(obj: Any, path: Path) -> None:
+class CheckpointError(ValueError):
+    """A checkpoint or policy file that cannot be used; the message names it and says what to do."""
+
+
+def atomic_save(obj: Any, path: Path, keep_previous: Path | None = None) -> None:
+    """Write ``obj`` to ``path`` through a temporary file; the old ``path`` becomes ``keep_previous`` if given."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
@@ -39,6 +51,8 @@ def atomic_save(obj: Any, path: Path) -> None:
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(temporary, 0o666 & ~umask)  # mkstemp's 0600 would make shipped checkpoints private
+        if keep_previous is not None and path.exists():
+            os.replace(path, keep_previous)
         os.replace(temporary, path)
     except BaseException:
         if os.path.exists(temporary):
@@ -62,15 +76,58 @@ def save_policy(path: Path, net: StyleActorCritic, meta: dict, extra: dict | Non
 
 
 def load_file(path: str | Path) -> dict:
+    """Read ``policy.pt`` or ``checkpoint.pt`` (or the one in a run folder)."""
     path = Path(path)
     if path.is_dir():
         path = path / POLICY if (path / POLICY).exists() else path / CHECKPOINT
     if not path.exists():
-        raise ValueError(f"no checkpoint at {path}; give a run folder or a policy.pt / checkpoint.pt file")
-    data = torch.load(path, map_location="cpu", weights_only=False)
-    if not isinstance(data, dict) or data.get("format") != FORMAT_VERSION:
-        raise ValueError(f"{path} is not an lcmsp checkpoint of format {FORMAT_VERSION}")
+        raise CheckpointError(f"no checkpoint at {path}; give a run folder or a policy.pt / checkpoint.pt file")
+    data, reason = _read(path)
+    if reason is not None:
+        raise CheckpointError(f"{path} is damaged or not an lcmsp checkpoint ({reason}); give a policy.pt or "
+                              f"checkpoint.pt written by lcmsp train, or copy the file again")
     return data
+
+
+def _read(path: Path) -> tuple[dict | None, str | None]:
+    """The checkpoint at ``path``, or why it cannot be used."""
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=False)
+    except FileNotFoundError:
+        return None, "missing"
+    except Exception as error:  # torch.load fails in many ways on a truncated or foreign file
+        lines = str(error).strip().splitlines()
+        return None, f"{type(error).__name__}: {lines[0]}" if lines else type(error).__name__
+    if not isinstance(data, dict) or data.get("format") != FORMAT_VERSION:
+        return None, f"not a checkpoint of format {FORMAT_VERSION}"
+    return data, None
+
+
+def load_resume_checkpoint(run_dir: str | Path) -> dict:
+    """The newest readable training checkpoint of a run: ``checkpoint.pt``, else ``checkpoint.prev.pt``.
+
+    When the newest cannot be read it is renamed ``checkpoint.damaged.pt`` (so the next save does not
+    rotate it over the good previous one) and a warning says which update the run goes back to.
+    """
+    run_dir = Path(run_dir)
+    newest, previous = run_dir / CHECKPOINT, run_dir / PREVIOUS_CHECKPOINT
+    if not newest.exists() and not previous.exists():
+        raise CheckpointError(f"--resume: no {CHECKPOINT} in {run_dir}; start without --resume")
+    saved, reason = _read(newest)
+    if reason is None:
+        return saved
+    if not previous.exists():
+        raise CheckpointError(f"--resume: {newest} cannot be read ({reason}) and there is no {PREVIOUS_CHECKPOINT} "
+                              f"beside it; start afresh without --resume or in a new --run-dir")
+    saved, previous_reason = _read(previous)
+    if previous_reason is not None:
+        raise CheckpointError(f"--resume: neither {newest} ({reason}) nor {previous} ({previous_reason}) can be "
+                              f"read; start afresh without --resume or in a new --run-dir")
+    if newest.exists():
+        os.replace(newest, run_dir / DAMAGED_CHECKPOINT)
+    warnings.warn(f"{newest} cannot be read ({reason}); resuming from {PREVIOUS_CHECKPOINT} (update "
+                  f"{saved['update']}) and keeping the unreadable file as {DAMAGED_CHECKPOINT}", stacklevel=2)
+    return saved
 
 
 class InferencePolicy:

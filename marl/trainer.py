@@ -22,7 +22,8 @@ import numpy as np
 import torch
 
 from envs.styles import get_spec
-from marl.checkpoint import CHECKPOINT, POLICY, atomic_save, load_file, network_meta, save_policy
+from marl.checkpoint import (CHECKPOINT, POLICY, PREVIOUS_CHECKPOINT, atomic_save, load_resume_checkpoint,
+                             network_meta, save_policy)
 from marl.config import TrainConfig
 from marl.networks import StyleActorCritic
 from marl.ppo import Batch, LossStats, make_optimizer, ppo_update
@@ -76,9 +77,7 @@ class Trainer:
         self.run_dir.mkdir(parents=True, exist_ok=True)
         saved = None
         if resume:
-            if not (self.run_dir / CHECKPOINT).exists():
-                raise ValueError(f"--resume: no {CHECKPOINT} in {self.run_dir}; start without --resume")
-            saved = load_file(self.run_dir / CHECKPOINT)
+            saved = load_resume_checkpoint(self.run_dir)
             stored = TrainConfig.from_dict(saved["config"])
             stored.updates = config.updates  # the only thing a resume may change: how far to go
             config = stored
@@ -99,6 +98,7 @@ class Trainer:
         self.update = 0
         self.env_steps = 0
         self.history: list[UpdateLog] = []
+        self._saved_update: int | None = None
         if saved is not None:
             self._restore(saved)
         self._writer = None
@@ -135,7 +135,10 @@ class Trainer:
         self.env_steps = int(saved["env_steps"])
 
     def save(self) -> None:
-        atomic_save(self._state(), self.run_dir / CHECKPOINT)
+        # The checkpoint being replaced is kept as checkpoint.prev.pt, unless it holds this same update.
+        previous = self.run_dir / PREVIOUS_CHECKPOINT if self._saved_update != self.update else None
+        atomic_save(self._state(), self.run_dir / CHECKPOINT, keep_previous=previous)
+        self._saved_update = self.update
         meta = network_meta(self.net, self.config.scenario, self.config.network, self.collector.state_dim)
         save_policy(self.run_dir / POLICY, self.net, meta, {"update": self.update, "env_steps": self.env_steps,
                                                             "seed": self.config.seed})
