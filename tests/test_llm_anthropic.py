@@ -1,4 +1,4 @@
-"""The Anthropic client against a loopback server speaking /v1/messages."""
+"""The Anthropic client (on the anthropic SDK) against a loopback server speaking /v1/messages."""
 
 from __future__ import annotations
 
@@ -6,12 +6,12 @@ import logging
 
 import pytest
 
-from lcmsp.llm.anthropic import ANTHROPIC_VERSION, AnthropicClient
+from lcmsp.llm.anthropic import AnthropicClient
 from lcmsp.llm.base import LLMError
 from lcmsp.llm.loopback import LoopbackLLMServer
-from lcmsp.llm.retry import RetryPolicy
+from lcmsp.llm.sdk import RequestPolicy
 
-FAST = RetryPolicy(timeout_s=5, attempts=2, backoff_s=0.0)
+FAST = RequestPolicy(timeout_s=5, retries=1)
 SECRET = "sk-ant-test-abcdef0123456789"
 MESSAGES = [{"role": "system", "content": "You translate."}, {"role": "user", "content": "full defence!"}]
 
@@ -23,8 +23,10 @@ def test_messages_request_and_reply(monkeypatch) -> None:
         assert client.chat(MESSAGES, max_tokens=300) == "table: full defence!"
     (request,) = server.requests
     assert request.path == "/v1/messages"
-    assert request.headers["x-api-key"] == SECRET
-    assert request.headers["anthropic-version"] == ANTHROPIC_VERSION
+    # the SDK sends the key as a bearer token (older ones as x-api-key) and its API version
+    assert SECRET in (request.headers.get("x-api-key"), request.headers.get("authorization", "").removeprefix("Bearer "))
+    assert request.headers["anthropic-version"] and request.headers["user-agent"].startswith("Anthropic/Python")
+    assert request.body["temperature"] == 0.0
     # the system prompt moves to the top-level field; only user/assistant turns remain
     assert request.body["system"] == "You translate."
     assert request.body["messages"] == [{"role": "user", "content": "full defence!"}]
@@ -52,8 +54,9 @@ def test_rejected_key_is_redacted(monkeypatch, caplog) -> None:
     with LoopbackLLMServer("ok", api_key="sk-ant-right") as server:
         with pytest.raises(LLMError) as raised:
             AnthropicClient("c", server.root_url, "TEST_ANTHROPIC_KEY", FAST).chat(MESSAGES)
-    assert "HTTP 401" in str(raised.value)
+    assert "HTTP 401" in str(raised.value) and "$TEST_ANTHROPIC_KEY" in str(raised.value)
     assert SECRET not in str(raised.value) and SECRET not in caplog.text
+    assert "[redacted]" in str(raised.value)  # the server echoed the key; the client blanked it
 
 
 def test_overload_is_retried(monkeypatch) -> None:

@@ -1,4 +1,4 @@
-"""The OpenAI-compatible client against a loopback server speaking /v1/chat/completions."""
+"""The OpenAI-compatible client (on the openai SDK) against a loopback server speaking /v1/chat/completions."""
 
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ import pytest
 from lcmsp.llm.base import LLMError
 from lcmsp.llm.loopback import LoopbackLLMServer
 from lcmsp.llm.openai_compat import OpenAICompatClient
-from lcmsp.llm.retry import RetryPolicy
+from lcmsp.llm.sdk import RequestPolicy
 
-FAST = RetryPolicy(timeout_s=5, attempts=3, backoff_s=0.0)
+FAST = RequestPolicy(timeout_s=5, retries=2)
 MESSAGES = [{"role": "system", "content": "be brief"}, {"role": "user", "content": "hello"}]
 SECRET = "sk-test-0123456789abcdef"
 
@@ -25,6 +25,7 @@ def test_request_follows_the_protocol_and_reply_is_returned(monkeypatch) -> None
     assert request.path == "/v1/chat/completions"
     assert request.headers["authorization"] == f"Bearer {SECRET}"
     assert request.body == {"model": "tiny-model", "messages": MESSAGES, "temperature": 0.3, "max_tokens": 50}
+    assert request.headers["user-agent"].startswith("OpenAI/Python")  # the official SDK sent it
 
 
 def test_no_key_sends_no_authorization_header(monkeypatch) -> None:
@@ -44,7 +45,7 @@ def test_transient_failures_are_retried() -> None:
 def test_retries_give_up_with_the_count() -> None:
     with LoopbackLLMServer("never") as server:
         server.fail_next = [500, 502, 503]
-        with pytest.raises(LLMError, match="failed after 3 tries: .*HTTP 503"):
+        with pytest.raises(LLMError, match=r"HTTP 503: canned failure 503 \(tried 3 times\)"):
             OpenAICompatClient("m", server.base_url, None, FAST).chat(MESSAGES)
     assert len(server.requests) == 3
 
@@ -58,15 +59,15 @@ def test_wrong_key_is_not_retried_and_never_shown(monkeypatch, caplog) -> None:
             client.chat(MESSAGES)
     assert len(server.requests) == 1
     message = str(raised.value)
-    assert "HTTP 401" in message and "TEST_OPENAI_KEY" in message
+    assert "HTTP 401" in message and "TEST_OPENAI_KEY" in message and "tried" not in message
     assert SECRET not in message and SECRET not in repr(client) and SECRET not in caplog.text
     assert "[redacted]" in message  # the server echoed the key; the client blanked it
 
 
 def test_time_out_is_retried_then_reported() -> None:
     with LoopbackLLMServer("slow", delay_s=1.0) as server:
-        client = OpenAICompatClient("m", server.base_url, None, RetryPolicy(timeout_s=0.2, attempts=2, backoff_s=0))
-        with pytest.raises(LLMError, match="failed after 2 tries: .*did not answer within 0.2 s"):
+        client = OpenAICompatClient("m", server.base_url, None, RequestPolicy(timeout_s=0.2, retries=1))
+        with pytest.raises(LLMError, match=r"did not answer within 0.2 s \(tried 2 times\)"):
             client.chat(MESSAGES)
     assert len(server.requests) == 2
 
@@ -74,8 +75,8 @@ def test_time_out_is_retried_then_reported() -> None:
 def test_unreachable_server_is_a_clear_error() -> None:
     with LoopbackLLMServer("x") as server:
         url = server.base_url
-    client = OpenAICompatClient("m", url, None, RetryPolicy(timeout_s=1, attempts=1))
-    with pytest.raises(LLMError, match=r"cannot reach http://127\.0\.0\.1:\d+/v1/chat/completions"):
+    client = OpenAICompatClient("m", url, None, RequestPolicy(timeout_s=1, retries=0))
+    with pytest.raises(LLMError, match=r"cannot reach http://127\.0\.0\.1:\d+/v1/chat/completions: .*tried 1 time\)"):
         client.chat(MESSAGES)
 
 

@@ -62,11 +62,11 @@ def test_environment_default(monkeypatch) -> None:
 
 
 def test_clients_get_their_defaults_and_options() -> None:
-    local = make_client("ollama:llama3:8b,timeout=7,retries=0,backoff=0.5")
+    local = make_client("ollama:llama3:8b,timeout=7,retries=0")
     assert isinstance(local, OpenAICompatClient)
     assert local.base_url == "http://127.0.0.1:11434/v1" and local.model == "llama3:8b"
     assert local.api_key_env is None and not local.require_key  # a local server gets no key by default
-    assert (local.retry.timeout_s, local.retry.attempts, local.retry.backoff_s) == (7.0, 1, 0.5)
+    assert (local.policy.timeout_s, local.policy.retries) == (7.0, 0)
     official = make_client("openai:gpt-4o")
     assert official.require_key and official.api_key_env == "OPENAI_API_KEY"
     assert not make_client("openai:m@http://127.0.0.1:9/v1").require_key
@@ -79,5 +79,7 @@ def test_bad_option_values_are_rejected() -> None:
         make_client("vllm:m,timeout=soon")
     with pytest.raises(ValueError, match="must not be negative"):
         make_client("vllm:m,retries=-1")
+    with pytest.raises(ValueError, match="option 'backoff' is gone: the SDK's own back-off applies"):
+        make_client("vllm:m,backoff=0.5")
     with pytest.raises(ValueError, match="does not exist"):
         make_client("replay:/nonexistent/transcript.jsonl")

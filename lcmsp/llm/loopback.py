@@ -5,7 +5,8 @@ It speaks the two wire protocols the HTTP clients use, on one port:
 * ``POST /v1/chat/completions`` (OpenAI-compatible), answering
   ``{"choices": [{"message": {"role": "assistant", "content": ...}}]}``;
 * ``POST /v1/messages`` (Anthropic), answering ``{"content": [{"type": "text", ...}]}``
-  and rejecting requests without ``x-api-key``, ``anthropic-version`` or
+  and rejecting requests without a key (``x-api-key`` or ``Authorization:
+  Bearer``, which the current SDK sends), ``anthropic-version`` or
   ``max_tokens`` as the real API does.
 
 Replies come from a function of the request (or a fixed string). Every request
@@ -118,7 +119,7 @@ class LoopbackLLMServer:
                 })
 
             def _messages(self, body: dict) -> None:
-                given = self.headers.get("x-api-key")
+                given = self.headers.get("x-api-key") or (self.headers.get("Authorization") or "").removeprefix("Bearer ")
                 if not given or (server.api_key is not None and given != server.api_key):
                     return self._send(401, {"type": "error", "error": {
                         "type": "authentication_error", "message": f"invalid x-api-key: {given}"}})

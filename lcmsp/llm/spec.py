@@ -18,9 +18,9 @@
 
 Options: ``key_env=NAME`` (the environment variable holding the API key; the
 local servers send none unless this is given), ``timeout=SECONDS`` per request,
-``retries=N`` further tries after a transient failure, ``backoff=SECONDS``
-before the first retry, and for ``transformers`` ``device=cpu|cuda`` and
-``max_new_tokens=N``. An ``@`` is read as the start of a base URL only when
+``retries=N`` further tries after a transient failure (the SDK's back-off:
+0.5 s doubling up to 8 s, or the server's ``Retry-After``), and for
+``transformers`` ``device=cpu|cuda`` and ``max_new_tokens=N``. An ``@`` is read as the start of a base URL only when
 ``http://`` or ``https://`` follows, so model names such as
 ``claude-x@20240620`` or ``llama3:8b`` pass through unchanged.
 
@@ -45,7 +45,10 @@ _LOCAL_SERVERS: dict[str, str] = {
 }
 _HTTP_KINDS = ("openai", "anthropic", *_LOCAL_SERVERS)
 _KINDS = (*_HTTP_KINDS, "transformers", "replay")
-_HTTP_OPTIONS = ("key_env", "timeout", "retries", "backoff")
+_HTTP_OPTIONS = ("key_env", "timeout", "retries")
+# Options that existed once, with what to do instead.
+_RETIRED_OPTIONS = {"backoff": "the SDK's own back-off applies (0.5 s doubling up to 8 s, or the server's "
+                               "Retry-After); remove backoff=..."}
 _OPTIONS: dict[str, tuple[str, ...]] = {
     **{kind: _HTTP_OPTIONS for kind in _HTTP_KINDS},
     "transformers": ("device", "max_new_tokens"),
@@ -100,6 +103,8 @@ def parse_llm_spec(text: str) -> LLMSpec:
     while "," in rest:
         head, _, last = rest.rpartition(",")
         name, eq, value = last.partition("=")
+        if eq and name.strip() in _RETIRED_OPTIONS:
+            raise _syntax_error(text, f"option {name.strip()!r} is gone: {_RETIRED_OPTIONS[name.strip()]}")
         if not eq or name.strip() not in _ALL_OPTIONS:
             break
         if name.strip() not in _OPTIONS[kind]:
@@ -159,19 +164,16 @@ def make_client(spec: LLMSpec | str | None) -> LLMClient:
             max_new_tokens=_number(spec, "max_new_tokens", int, DEFAULT_MAX_NEW_TOKENS),
         )
 
-    from lcmsp.llm.retry import RetryPolicy
+    from lcmsp.llm.sdk import RequestPolicy
 
-    defaults = RetryPolicy()
-    retry = RetryPolicy(
-        timeout_s=_number(spec, "timeout", float, defaults.timeout_s),
-        attempts=1 + _number(spec, "retries", int, defaults.attempts - 1),
-        backoff_s=_number(spec, "backoff", float, defaults.backoff_s),
-    )
+    defaults = RequestPolicy()
+    policy = RequestPolicy(timeout_s=_number(spec, "timeout", float, defaults.timeout_s),
+                           retries=_number(spec, "retries", int, defaults.retries))
     if spec.kind == "anthropic":
         from lcmsp.llm.anthropic import ANTHROPIC_BASE_URL, ANTHROPIC_KEY_ENV, AnthropicClient
 
         return AnthropicClient(
-            spec.target, spec.base_url or ANTHROPIC_BASE_URL, spec.options.get("key_env", ANTHROPIC_KEY_ENV), retry
+            spec.target, spec.base_url or ANTHROPIC_BASE_URL, spec.options.get("key_env", ANTHROPIC_KEY_ENV), policy
         )
 
     from lcmsp.llm.openai_compat import OPENAI_BASE_URL, OPENAI_KEY_ENV, OpenAICompatClient
@@ -179,7 +181,7 @@ def make_client(spec: LLMSpec | str | None) -> LLMClient:
     if spec.kind == "openai":
         base_url = spec.base_url or OPENAI_BASE_URL
         key_env = spec.options.get("key_env", OPENAI_KEY_ENV)
-        return OpenAICompatClient(spec.target, base_url, key_env, retry, require_key=base_url == OPENAI_BASE_URL)
+        return OpenAICompatClient(spec.target, base_url, key_env, policy, require_key=base_url == OPENAI_BASE_URL)
     return OpenAICompatClient(
-        spec.target, spec.base_url or _LOCAL_SERVERS[spec.kind], spec.options.get("key_env"), retry
+        spec.target, spec.base_url or _LOCAL_SERVERS[spec.kind], spec.options.get("key_env"), policy
     )
