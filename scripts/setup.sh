@@ -41,4 +41,9 @@ fi
 
 echo "[setup] installing lcmsp-football[$EXTRAS]"
 "$PY" -m pip install -q -e ".[$EXTRAS]"
+
+if [[ ",$EXTRAS," == *",ray,"* ]]; then
+  # Without its torchvision requirement (see the ray extra in pyproject.toml); the rest came with the extra.
+  "$PY" -m pip install -q --no-deps "benchmarl==1.5.2"
+fi
 echo "[setup] done: $("$PY" -c 'import sys; print(sys.executable)')"
