@@ -24,7 +24,8 @@ def test_messages_request_and_reply(monkeypatch) -> None:
     (request,) = server.requests
     assert request.path == "/v1/messages"
     # the SDK sends the key as a bearer token (older ones as x-api-key) and its API version
-    assert SECRET in (request.headers.get("x-api-key"), request.headers.get("authorization", "").removeprefix("Bearer "))
+    bearer = request.headers.get("authorization", "").removeprefix("Bearer ")
+    assert SECRET in (request.headers.get("x-api-key"), bearer)
     assert request.headers["anthropic-version"] and request.headers["user-agent"].startswith("Anthropic/Python")
     assert request.body["temperature"] == 0.0
     # the system prompt moves to the top-level field; only user/assistant turns remain

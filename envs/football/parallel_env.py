@@ -314,7 +314,8 @@ class FootballStyleEnv(ParallelEnv):
     def render(self) -> np.ndarray | None:
         """The latest frame as an RGB array (height, width, 3), with ``render_mode="rgb_array"``."""
         if self.render_mode is None:
-            gymnasium.logger.warn(f"{self.scenario.name}.render() draws nothing: build the env with render_mode='rgb_array'")
+            gymnasium.logger.warn(f"{self.scenario.name}.render() draws nothing: build the env with "
+                                  "render_mode='rgb_array'")
             return None
         if self._renderer is None:
             raise ValueError(f"{self.scenario.name}: call reset() before render()")

@@ -196,7 +196,8 @@ class FootballRenderer:
         header = (f"team_0 (red, {self.our_side}) {frame.score[ours]} - {frame.score[theirs]} opponent (blue)"
                   f"    step {frame.step}")
         draw.text((self.layout.margin, 7), header, fill=TEXT_RGB)
-        draw_caption(draw, self.caption, self.layout.width, self.layout.height - self.layout.footer + 4, self.layout.margin)
+        layout = self.layout
+        draw_caption(draw, self.caption, layout.width, layout.height - layout.footer + 4, layout.margin)
 
 
 def draw_caption(draw, text: str, width: int, top: int, margin: int) -> None:

@@ -119,7 +119,8 @@ class LoopbackLLMServer:
                 })
 
             def _messages(self, body: dict) -> None:
-                given = self.headers.get("x-api-key") or (self.headers.get("Authorization") or "").removeprefix("Bearer ")
+                bearer = (self.headers.get("Authorization") or "").removeprefix("Bearer ")
+                given = self.headers.get("x-api-key") or bearer
                 if not given or (server.api_key is not None and given != server.api_key):
                     return self._send(401, {"type": "error", "error": {
                         "type": "authentication_error", "message": f"invalid x-api-key: {given}"}})
