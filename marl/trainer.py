@@ -26,7 +26,8 @@ import numpy as np
 import torch
 
 from envs.styles import get_spec
-from marl.checkpoint import CHECKPOINT, POLICY, atomic_save, load_file, network_meta, save_policy
+from marl.checkpoint import (CHECKPOINT, POLICY, PREVIOUS_CHECKPOINT, atomic_save, load_file, load_resume_checkpoint,
+                             network_meta, save_policy)
 from marl.config import TrainConfig, set_field
 from marl.networks import StyleActorCritic
 from marl.ppo import Batch, LossStats, make_optimizer, ppo_update
@@ -115,9 +116,7 @@ class Trainer:
             raise ValueError(f"{self.run_dir} already holds a run ({CHECKPOINT}); continue it with --resume, "
                              "or give another --run-dir")
         if resume:
-            if not (self.run_dir / CHECKPOINT).exists():
-                raise ValueError(f"--resume: no {CHECKPOINT} in {self.run_dir}; start without --resume")
-            saved = load_file(self.run_dir / CHECKPOINT)
+            saved = load_resume_checkpoint(self.run_dir)
             config = resumed_config(saved["config"], config, self.run_dir)
         config.validate()
         self.config = config
@@ -189,7 +188,9 @@ class Trainer:
         self.env_steps = int(saved["env_steps"])
 
     def save(self) -> None:
-        atomic_save(self._state(), self.run_dir / CHECKPOINT)
+        # The checkpoint being replaced is kept as checkpoint.prev.pt, unless it holds this same update.
+        previous = self.run_dir / PREVIOUS_CHECKPOINT if self._saved_update != self.update else None
+        atomic_save(self._state(), self.run_dir / CHECKPOINT, keep_previous=previous)
         self._saved_update = self.update
         meta = self._meta()
         save_policy(self.run_dir / POLICY, self.net, meta, {"update": self.update, "env_steps": self.env_steps,

@@ -109,7 +109,7 @@ def canned_llm(answers, fail_first=()):
     queue = list(answers)
     with LoopbackLLMServer(lambda body: queue.pop(0)) as server:
         server.fail_next = list(fail_first)
-        yield make_client(f"openai:canned@{server.base_url},retries=0,backoff=0"), server
+        yield make_client(f"openai:canned@{server.base_url},retries=0"), server
 
 
 def _sent(server, index):
