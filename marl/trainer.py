@@ -26,7 +26,7 @@ import numpy as np
 import torch
 
 from envs.styles import get_spec
-from marl.checkpoint import (CHECKPOINT, POLICY, PREVIOUS_CHECKPOINT, atomic_save, load_file, load_resume_checkpoint,
+from marl.checkpoint import (CHECKPOINT, POLICY, PREVIOUS_CHECKPOINT, atomic_save, load_resume_checkpoint,
                              network_meta, save_policy)
 from marl.config import TrainConfig, set_field
 from marl.networks import StyleActorCritic
@@ -84,11 +84,8 @@ def resumed_config(stored: dict, requested: TrainConfig, run_dir: str | Path) ->
 
 
 def stored_config(run_dir: str | Path) -> TrainConfig:
-    """The config of the checkpoint in ``run_dir`` (what ``--resume`` continues with)."""
-    path = Path(run_dir) / CHECKPOINT
-    if not path.exists():
-        raise ValueError(f"--resume: no {CHECKPOINT} in {run_dir}; start without --resume")
-    return TrainConfig.from_dict(load_file(path)["config"])
+    """The config of the checkpoint ``--resume`` continues in ``run_dir`` (the previous one if the newest is damaged)."""
+    return TrainConfig.from_dict(load_resume_checkpoint(run_dir)["config"])
 
 
 # The metric each style parameter steers, for style-conditioned logging (low half vs high half of its values).

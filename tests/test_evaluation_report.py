@@ -151,7 +151,11 @@ def test_a_trained_checkpoint_is_evaluated_and_a_mismatched_one_refused(monkeypa
                    str(run_dir / "policy.pt"), "--episodes", "1", "--max-steps", "4", "--no-progress",
                    "--out", str(out)) == 0
     rows = {r["set"]: r for r in read_csv(out / "tables/combinations.csv")}
-    assert set(rows) == {"navigate", "shot"} and int(rows["navigate"]["targets"]) == 16
+    # Every distinct labelled navigate target of the dataset file, counted from the file itself.
+    data = Path(__file__).resolve().parents[1] / "lcmsp/instructions/data/grf-single-player.jsonl"
+    labelled = {json.dumps(r["target"], sort_keys=True) for r in map(json.loads, data.read_text().splitlines())
+                if r.get("set") == "navigate" and r.get("target")}
+    assert set(rows) == {"navigate", "shot"} and int(rows["navigate"]["targets"]) == len(labelled) > 16
     capsys.readouterr()
     assert run_cli(monkeypatch, "evaluate", "combinations", "--scenario", "grf-two-player", "--policy",
                    str(run_dir / "policy.pt"), "--out", str(tmp_path / "other")) == 2
