@@ -12,11 +12,12 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SCENARIO="${SCENARIO:?set SCENARIO to grf-single-player, grf-two-player or grf-5v5}"
-RUN_DIR="${RUN_DIR:-checkpoints/$SCENARIO}"
 case "$SCENARIO" in
   grf-5v5) VERSION="${ENV_VERSION:-0}" ;;
   *) VERSION="${ENV_VERSION:-1}" ;;
 esac
+# The shipped v0 policies are in checkpoints/<scenario>; a v1 run trains in runs/<scenario>-v1 until it ships.
+if [ "$VERSION" = 0 ]; then RUN_DIR="${RUN_DIR:-checkpoints/$SCENARIO}"; else RUN_DIR="${RUN_DIR:-runs/$SCENARIO-v1}"; fi
 if [ "$VERSION" = 0 ]; then
   RECIPE=(--ppo.gamma 0.99 --ppo.entropy_coef 0.01)
 else
