@@ -45,6 +45,7 @@ completed lane change (the interval), both in [0, 1].
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Mapping
 
@@ -83,6 +84,11 @@ class RewardCoefficientsV1:
     def max_step_reward(self) -> float:
         """``R``: the most the per-step driving terms can pay together."""
         return self.speed + self.ttc + self.lane
+
+    @functools.cached_property
+    def driving(self) -> RewardCoefficients:
+        """v0's coefficients of the terms v1 keeps (speed, TTC, lane groups), built once."""
+        return RewardCoefficients(speed=self.speed, ttc=self.ttc, lane=self.lane)
 
 
 def change_interval_s(omega: float, interval_at_one_s: float) -> float:
@@ -134,7 +140,7 @@ def reward_terms_v1(
     shared = reward_terms(
         style, speed_mps=speed_mps, ttc_s=ttc_s, lane_group_name=lane_group_name, lane_changed=False,
         crashed=False, speed_range_mps=speed_range_mps, ttc_horizon_s=ttc_horizon_s,
-        coefficients=RewardCoefficients(speed=coefficients.speed, ttc=coefficients.ttc, lane=coefficients.lane),
+        coefficients=coefficients.driving,
     )
     c = coefficients
     change = 0.0
