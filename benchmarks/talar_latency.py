@@ -23,7 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-from lcmsp.instructions import LOW_LEVEL_SCENARIOS, TYPES, load_instructions, split  # noqa: E402
+from lcmsp.instructions import TYPES, low_level_scenarios, load_instructions, split  # noqa: E402
 from lcmsp.translator import make_translator  # noqa: E402
 
 
@@ -38,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"torch {torch.__version__}, {args.threads} CPU thread(s)")
     print(f"{'scenario':<20}{'load s':>8}{'n':>6}{'median ms':>11}{'p90 ms':>9}{'batch ms/instr':>16}")
     accuracy_rows = []
-    for scenario in LOW_LEVEL_SCENARIOS:
+    for scenario in low_level_scenarios():
         start = time.perf_counter()
         translator = make_translator("talar", scenario=scenario)
         load_s = time.perf_counter() - start

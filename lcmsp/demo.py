@@ -21,30 +21,19 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from envs.scenarios import get_scenario, scenario_names
 from envs.styles import StyleKind, StyleSpec, get_spec
 from lcmsp.evaluation.episodes import EpisodeJob, EpisodeRecord, EpisodeRunner, RunConfig, episode_seed
-from lcmsp.evaluation.metrics import INDICATORS, flat_metrics, judge, succeeded
+from lcmsp.evaluation.metrics import flat_metrics, indicator, judge, succeeded
 from lcmsp.translator import NO_PREFERENCE, Translation, Translator
+from marl.shipped import shipped_policy
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
-SCENARIOS = ("grf-single-player", "grf-two-player", "highway")
 DEFAULT_SCENARIO = "grf-single-player"
 
-# Dataset instructions the demo plays when none are given. They show styles the shipped
-# policy follows (move type, the wings and centre; hold ball, formation) and, last, one it
-# does not (the back third; pressing), as measured in docs/results.md.
-DEFAULT_INSTRUCTIONS: dict[str, tuple[str, ...]] = {
-    "grf-single-player": ("normal-031", "normal-016", "normal-028", "normal-034"),
-    "grf-two-player": ("normal-025", "normal-010", "normal-043", "normal-019"),
-    "highway": ("normal-004", "normal-007", "normal-010"),
-}
 
-# Metrics printed for every episode, besides those of the targeted parameters.
-_ALWAYS_SHOWN = {
-    "grf-single-player": ("goals", "shots", "mean_x", "mean_y"),
-    "grf-two-player": ("goals", "shots", "passes", "hold_ball", "mean_x"),
-    "highway": ("average_speed_mps", "crashed"),
-}
+def demo_scenarios() -> tuple[str, ...]:
+    """The scenarios the demo plays: those with a demo setup (and success criteria to judge by)."""
+    return scenario_names(lambda s: s.demo is not None and s.has_criteria)
 
 
 @dataclass
@@ -80,8 +69,8 @@ class DemoInstruction:
 
 
 def default_checkpoint(scenario: str) -> Path:
-    """The shipped policy of a scenario: ``checkpoints/<scenario>/policy.pt`` in the repository."""
-    return REPO_ROOT / "checkpoints" / scenario / "policy.pt"
+    """The shipped policy of a scenario (:func:`marl.shipped.shipped_policy`; raises naming where it looked)."""
+    return shipped_policy(scenario)
 
 
 def target_from_style(spec: StyleSpec, style: np.ndarray) -> dict[str, float]:
@@ -99,7 +88,7 @@ def resolve_instructions(scenario: str, given: Sequence[str]) -> list[tuple[str,
     """``(text, dataset Instruction or None)`` for each instruction.
 
     A dataset id (``normal-034``) or a dataset instruction's text brings its
-    label. Without instructions, the scenario's :data:`DEFAULT_INSTRUCTIONS` are used.
+    label. Without instructions, the scenario's demo instructions (``Scenario.demo``) are used.
     """
     from lcmsp.instructions import load_instructions, normalise_text
 
@@ -107,7 +96,7 @@ def resolve_instructions(scenario: str, given: Sequence[str]) -> list[tuple[str,
     by_id = {record.id: record for record in records}
     by_text = {normalise_text(record.text): record for record in records}
     out = []
-    for item in given or DEFAULT_INSTRUCTIONS[scenario]:
+    for item in given or get_scenario(scenario).demo.instructions:
         text = item.strip()
         if not text:
             raise ValueError("an instruction is empty; give some text or a dataset id such as normal-034")
@@ -131,13 +120,13 @@ def run_demo(
     on_episode: Callable[[DemoInstruction, EpisodeRecord], None] | None = None,
 ) -> list[DemoInstruction]:
     """Translate, play and judge each instruction; replays go to ``out_dir/replays`` (None: no replays)."""
-    if scenario not in SCENARIOS:
-        raise ValueError(f"the demo runs {', '.join(SCENARIOS)}, not {scenario!r} "
+    if scenario not in demo_scenarios():
+        raise ValueError(f"the demo runs {', '.join(demo_scenarios())}, not {scenario!r} "
                          "(5v5 tactics have no success criteria)")
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")
     spec = get_spec(scenario)
-    policy = str(checkpoint if checkpoint is not None else default_checkpoint(scenario))
+    policy = str(checkpoint if checkpoint is not None else shipped_policy(scenario))
     if policy != "random" and not Path(policy).exists():
         raise ValueError(f"no trained policy at {policy}; train one (scripts/train_football.sh, "
                          "scripts/train_highway.sh) or pass --checkpoint random")
@@ -150,7 +139,7 @@ def run_demo(
                              "rephrase it or name a behaviour")
         items.append(DemoInstruction(text, target, record.style() if record is not None else None, translation))
 
-    runner = EpisodeRunner(RunConfig(policy=policy, max_steps=max_steps), render=out_dir is not None)
+    runner = EpisodeRunner(RunConfig(policy=policy, max_steps=max_steps), render=out_dir is not None, render_width=480)
     try:
         for number, item in enumerate(items, start=1):
             for episode in range(episodes):
@@ -161,8 +150,8 @@ def run_demo(
                 if out_dir is not None and episode == 0:
                     from lcmsp.evaluation.replay import ReplayRecorder, caption_text
 
-                    recorder = ReplayRecorder(scenario, caption_text(item.text, item.translation.style_dict()),
-                                              width=480, every=replay_every)
+                    recorder = ReplayRecorder(caption_text(item.text, item.translation.style_dict()),
+                                              every=replay_every)
                 record = runner.run(job, hook=recorder)
                 item.records.append(record)
                 if recorder is not None:
@@ -208,9 +197,9 @@ def style_table(spec: StyleSpec, items: Sequence[DemoInstruction]) -> str:
 def shown_metrics(scenario: str, item: DemoInstruction, record: EpisodeRecord) -> dict[str, float]:
     """The metrics worth printing for one episode: the targeted parameters' indicators and a few basics."""
     metrics = flat_metrics(scenario, record.stats)
-    names = list(_ALWAYS_SHOWN[scenario])
+    names = list(get_scenario(scenario).demo.metrics)
     for param in item.target:
-        metric = INDICATORS[scenario][param].metric
+        metric = indicator(scenario, param).metric
         if metric not in names:
             names.append(metric)
     return {name: metrics[name] for name in names if name in metrics}

@@ -32,6 +32,7 @@ import numpy as np
 
 from envs.styles import StyleSpec, get_spec
 from lcmsp.translator import Translation, Translator
+from marl.play import Hook
 
 _log = logging.getLogger(__name__)
 
@@ -53,6 +54,15 @@ def football_applier(env: _FootballEnv) -> StyleApplier:
     def apply(target: str | None, style: np.ndarray) -> None:
         if target is None:
             raise ValueError("football styles need a target (a team or agent name); give default_target")
+        env.set_style(target, style)
+
+    return apply
+
+
+def env_applier(env: _FootballEnv) -> StyleApplier:
+    """An applier for any scenario's ``ParallelEnv`` (``envs.scenarios``): ``env.set_style(target, style)``."""
+
+    def apply(target: str | None, style: np.ndarray) -> None:
         env.set_style(target, style)
 
     return apply
@@ -348,3 +358,58 @@ class LineReader:
                     self.controller.submit(instruction, target)
         finally:
             self.finished.set()
+
+
+# ------------------------------------------------------------------ episode hooks
+class InstructionHook(Hook):
+    """Swaps in the styles of arriving instructions before each step (a :class:`marl.play.Hook`).
+
+    At reset every target gets its current style again; ``on_change(step, changes)``
+    hears of every swap, before the policy acts on the new style.
+    """
+
+    def __init__(self, controller: InstructionController,
+                 on_change: Callable[[int, list[StyleChange]], None] | None = None) -> None:
+        self.controller = controller
+        self.on_change = on_change
+
+    def on_reset(self, env, observations, infos) -> None:
+        self.controller.start_episode()
+
+    def before_step(self, env, step: int, observations) -> None:
+        changes = self.controller.on_step(step)
+        if changes and self.on_change is not None:
+            self.on_change(step, changes)
+
+
+class SegmentMeter(Hook):
+    """The metrics of the steps since the last style change, read from the env's own stats.
+
+    ``segment()`` measures the current segment; ``start(env)`` begins a new one
+    (an :class:`InstructionHook`'s ``on_change`` calls it).
+    """
+
+    def __init__(self, scenario: str, team: str | None = None) -> None:
+        from envs.scenarios import get_scenario
+
+        self.scenario = get_scenario(scenario)
+        self.team = team or self.scenario.learner_team
+        self.steps, self.reward = 0, 0.0
+        self._env, self._mark = None, None
+
+    def start(self, env) -> None:
+        self._env, self._mark = env, self.scenario.mark(env, self.team)
+        self.steps, self.reward = 0, 0.0
+
+    def on_reset(self, env, observations, infos) -> None:
+        self.start(env)
+
+    def after_step(self, env, transition) -> None:
+        self.steps += 1
+        rewards = transition.rewards
+        self.reward += sum(rewards.values()) / max(len(rewards), 1)
+
+    def metrics(self) -> dict[str, float]:
+        """The scenario's metrics of the current segment's steps."""
+        return self.scenario.metrics(self.scenario.stats_since(self._env, self._mark, self.team))
+

@@ -15,9 +15,8 @@ option groups (``StyleSpec``). Missing entries take the neutral value (Float
 
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass, field
-from typing import Mapping, Protocol
+from typing import Callable, Mapping, Protocol
 
 import numpy as np
 
@@ -127,21 +126,43 @@ def style_to_degrees(spec: StyleSpec, style: np.ndarray) -> dict[str, int]:
     return table
 
 
-# Translators by the name the CLI gives them; values are "module:factory".
-_TRANSLATORS: dict[str, str] = {
-    "dtp": "lcmsp.dtp.translator:DTPTranslator.from_options",
-    "talar": "baselines.talar.translator:TalarTranslator.from_options",
-}
+TranslatorFactory = Callable[..., Translator]
+"""``factory(**options)``: a translator built from the CLI's options (``scenario``, ``llm``, ...)."""
+
+_TRANSLATORS: dict[str, TranslatorFactory] = {}
+
+
+def register_translator(name: str, factory: TranslatorFactory, replace: bool = False) -> None:
+    """Make a translator buildable by name (``make_translator``, ``--translator NAME``)."""
+    if name in _TRANSLATORS and not replace:
+        raise ValueError(f"a translator named {name!r} is registered already; pass replace=True to replace it")
+    _TRANSLATORS[name] = factory
+
+
+def translator_names() -> tuple[str, ...]:
+    return tuple(_TRANSLATORS)
 
 
 def make_translator(name: str, **options) -> Translator:
-    """Build a translator by name; ``options`` are passed to its ``from_options``."""
+    """Build a translator by name; ``options`` are passed to its factory."""
     try:
-        target = _TRANSLATORS[name]
+        factory = _TRANSLATORS[name]
     except KeyError:
         raise ValueError(f"unknown translator {name!r}; choose one of {', '.join(_TRANSLATORS)}") from None
-    module_name, attr_path = target.split(":")
-    obj = importlib.import_module(module_name)
-    for attr in attr_path.split("."):
-        obj = getattr(obj, attr)
-    return obj(**options)
+    return factory(**options)
+
+
+def _dtp(**options) -> Translator:
+    from lcmsp.dtp.translator import DTPTranslator
+
+    return DTPTranslator.from_options(**options)
+
+
+def _talar(**options) -> Translator:
+    from baselines.talar.translator import TalarTranslator
+
+    return TalarTranslator.from_options(**options)
+
+
+register_translator("dtp", _dtp)
+register_translator("talar", _talar)

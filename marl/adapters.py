@@ -14,9 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from envs.styles import get_spec
-
-HIGHWAY_ACTIONS = 5
+from envs.scenarios import Scenario, get_scenario
 
 
 @dataclass
@@ -55,57 +53,56 @@ class StepResult:
 
 
 class HighwayAdapter:
-    """``lcmsp/HighwayStyle-v<version>``: one slot; the style is the observation's tail."""
+    """Highway's one-agent ``ParallelEnv`` (``envs.highway.parallel``) as one slot."""
 
     n_slots = 1
     n_ids = 1
-    n_actions = HIGHWAY_ACTIONS
     state_dim = None
     teams = ("ego",)
 
-    def __init__(self, env_version: int = 0, **env_kwargs) -> None:
-        from envs.versions import make_highway_env
-
-        self.env = make_highway_env(env_version, **env_kwargs)
+    def __init__(self, scenario: Scenario | str = "highway", env_version: int = 0, **env_kwargs) -> None:
+        self.scenario = get_scenario(scenario)
+        self.env = self.scenario.make_env(env_version, **env_kwargs)
+        self.n_actions = self.scenario.n_actions
         self.term_names = tuple(self.env.reward_term_names)
-        self.spec = get_spec("highway")
+        self.spec = self.scenario.spec
         self.style_dim = self.spec.dim
-        self.obs_dim = int(self.env.observation_space.shape[0]) - self.style_dim
+        self.obs_dim = int(self.env.observation_space("ego")["observation"].shape[0])
         self.slot_ids = np.zeros(1, dtype=np.int64)
         self.slot_team = np.zeros(1, dtype=np.int64)
         self._terms: dict[str, float] = {}
 
-    def _arrays(self, observation: np.ndarray) -> SlotArrays:
-        observation = np.asarray(observation, dtype=np.float32)
-        return SlotArrays(obs=observation[None, :self.obs_dim], style=observation[None, self.obs_dim:],
-                          mask=np.ones((1, HIGHWAY_ACTIONS), dtype=bool), state=None, live=np.ones(1, dtype=bool))
+    def _arrays(self, observation: dict) -> SlotArrays:
+        return SlotArrays(obs=observation["observation"][None], style=observation["style"][None],
+                          mask=observation["action_mask"][None].astype(bool), state=None, live=np.ones(1, dtype=bool))
 
     def reset(self, seed: int, mode: str = "agents", styles: dict[str, np.ndarray] | None = None) -> SlotArrays:
         """``styles``: ``{"ego": vector}`` to fix the episode's style; None lets the env draw one."""
-        options = {"style": styles["ego"]} if styles else None
-        observation, _ = self.env.reset(seed=seed, options=options)
+        options = {"styles": {"ego": styles["ego"]}} if styles else None
+        observations, _ = self.env.reset(seed=seed, options=options)
         self._terms = {}
         self._steps = 0
-        return self._arrays(observation)
+        return self._arrays(observations["ego"])
 
     def step(self, actions: np.ndarray) -> StepResult:
-        observation, reward, terminated, truncated, info = self.env.step(int(actions[0]))
+        observations, rewards, terminations, truncations, infos = self.env.step({"ego": int(actions[0])})
+        info, terminated, truncated = infos["ego"], terminations["ego"], truncations["ego"]
         self._steps += 1
         for name, value in info["reward_terms"].items():
             self._terms[name] = self._terms.get(name, 0.0) + float(value)
-        arrays = self._arrays(observation)
+        arrays = self._arrays(observations["ego"])
         done = bool(terminated or truncated)
         summary = None
         if done:
-            summary = EpisodeSummary(mode="agents", steps=self._steps, style={"ego": self.env.style},
+            summary = EpisodeSummary(mode="agents", steps=self._steps, style={"ego": self.env.style("ego")},
                                      term_returns={"ego": dict(self._terms)}, metrics={"ego": info["episode_metrics"]},
                                      records={"ego": info["episode_metrics"]})
         terms = np.array([[info["reward_terms"][name] for name in self.term_names]], dtype=np.float32)
-        return StepResult(arrays, np.array([reward], dtype=np.float32), terms, done, bool(truncated and not terminated),
-                          arrays if truncated and not terminated else None, summary)
+        return StepResult(arrays, np.array([rewards["ego"]], dtype=np.float32), terms, done,
+                          bool(truncated and not terminated), arrays if truncated and not terminated else None, summary)
 
     def set_style(self, slot_team: str, style) -> None:
-        self.env.set_style(style)
+        self.env.set_style("ego", style)
 
     def close(self) -> None:
         self.env.close()
@@ -114,24 +111,22 @@ class HighwayAdapter:
 class FootballAdapter:
     """A football PettingZoo env as slots; in 5v5 slots 0-3 are team_0 and 4-7 team_1."""
 
-    n_actions = 19
-
-    def __init__(self, scenario: str, env_version: int = 0, **env_kwargs) -> None:
-        import importlib
-
-        from envs.versions import football_module_name
-
-        self._module = importlib.import_module(football_module_name(scenario, env_version))
-        self.term_names = tuple(term.name for term in self._module.SCENARIO.reward_terms)
+    def __init__(self, scenario: Scenario | str, env_version: int = 0, **env_kwargs) -> None:
+        self.scenario = get_scenario(scenario)
+        self._version = env_version
         self._env_kwargs = env_kwargs
-        self.scenario = scenario
-        self.spec = get_spec(scenario)
-        self._envs: dict[str, object] = {}
-        self.env = self._env_for("agents" if self._module.SCENARIO.both_teams_can_be_agents else "builtin")
+        self.spec = self.scenario.spec
+        self.n_actions = self.scenario.n_actions
+        self.env = self.scenario.make_env(env_version, **env_kwargs)
+        self._grf = self.env.scenario  # the env's FootballScenario: players per team, who the opponent can be
+        # Small scenarios always play the built-in AI: one env serves both modes.
+        self._envs: dict[str, object] = ({"agents": self.env} if self._grf.both_teams_can_be_agents
+                                         else {"agents": self.env, "builtin": self.env})
+        self.term_names = tuple(self.env.rewards.names)
         self.slots = list(self.env.possible_agents)
         self.n_slots = len(self.slots)
         self.teams = self.env.teams
-        self.n_ids = self._module.SCENARIO.outfield_per_team
+        self.n_ids = self._grf.outfield_per_team
         self.slot_ids = np.array([int(agent.rsplit("_", 1)[1]) for agent in self.slots], dtype=np.int64)
         self.slot_team = np.array([self.teams.index(agent.rsplit("_player_", 1)[0]) for agent in self.slots])
         self.obs_dim = self.env.layout.dim
@@ -142,9 +137,9 @@ class FootballAdapter:
     def _env_for(self, kind: str):
         if kind not in self._envs:
             options = dict(self._env_kwargs)
-            if kind == "builtin" and self._module.SCENARIO.both_teams_can_be_agents:
+            if kind == "builtin":
                 options["opponent"] = "builtin_ai"
-            self._envs[kind] = self._module.parallel_env(**options)
+            self._envs[kind] = self.scenario.make_env(self._version, **options)
         return self._envs[kind]
 
     def _arrays(self, observations: dict) -> SlotArrays:
@@ -195,7 +190,7 @@ class FootballAdapter:
             if agent in infos:
                 terms = infos[agent]["reward_terms"]
                 term_array[index] = [terms[name] for name in self.term_names]
-        players = self._module.SCENARIO.outfield_per_team
+        players = self._grf.outfield_per_team
         for agent, info in infos.items():
             sums = self._terms[info["team"]]
             for name, value in info["reward_terms"].items():
@@ -220,15 +215,10 @@ class FootballAdapter:
         return self._arrays({})
 
     def close(self) -> None:
-        for env in self._envs.values():
+        for env in {id(env): env for env in self._envs.values()}.values():
             env.close()
 
 
-def make_adapter(scenario: str, env_version: int = 0, **env_kwargs):
-    """The adapter of a scenario by its CLI name, on version ``env_version`` of its env."""
-    from envs.versions import check_version
-
-    check_version(scenario, env_version)
-    if scenario == "highway":
-        return HighwayAdapter(env_version, **env_kwargs)
-    return FootballAdapter(scenario, env_version, **env_kwargs)
+def make_adapter(scenario: Scenario | str, env_version: int = 0, **env_kwargs):
+    """The adapter of a scenario (or its CLI name), on version ``env_version`` of its env."""
+    return get_scenario(scenario).make_adapter(env_version, **env_kwargs)

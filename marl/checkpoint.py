@@ -20,7 +20,6 @@ import warnings
 from pathlib import Path
 from typing import Any, Mapping
 
-import numpy as np
 import torch
 
 from envs.styles import get_spec
@@ -147,19 +146,11 @@ class InferencePolicy:
         self._generator = torch.Generator().manual_seed(0 if seed is None else seed)
 
     def act(self, observations: Mapping[str, Any], *, deterministic: bool = False) -> dict[str, int]:
-        agents = list(observations)
-        if not agents:
+        if not observations:
             return {}
-        if self.scenario == "highway":
-            rows = np.stack([np.asarray(observations[a], dtype=np.float32) for a in agents])
-            obs, style = rows[:, :-self._style_dim], rows[:, -self._style_dim:]
-            mask = np.ones((len(agents), self.net.n_actions), dtype=bool)
-            ids = np.zeros(len(agents), dtype=np.int64)
-        else:
-            obs = np.stack([observations[a]["observation"] for a in agents])
-            style = np.stack([observations[a]["style"] for a in agents])
-            mask = np.stack([observations[a]["action_mask"] for a in agents]).astype(bool)
-            ids = np.array([int(a.rsplit("_", 1)[1]) for a in agents], dtype=np.int64)
+        from marl.policy import observation_arrays
+
+        agents, obs, style, mask, ids = observation_arrays(observations, self._style_dim, self.net.n_actions)
         state = None
         if self.net.centralized:  # acting needs only the actor; the critic's input is left at zero
             state = torch.zeros((len(agents), self.net.state_encoder[0].in_features - self.net.n_ids))

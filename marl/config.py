@@ -11,9 +11,7 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
-from envs.versions import check_version
-
-SCENARIOS = ("highway", "grf-single-player", "grf-two-player", "grf-5v5")
+from envs.scenarios import get_scenario
 
 
 @dataclass
@@ -153,20 +151,14 @@ class TrainConfig:
     @classmethod
     def for_scenario(cls, scenario: str, **overrides: Any) -> "TrainConfig":
         """Table 6's defaults for the scenario's family, then ``overrides`` (dotted names allowed)."""
-        if scenario not in SCENARIOS:
-            raise ValueError(f"unknown scenario {scenario!r}; choose one of {', '.join(SCENARIOS)}")
-        config = cls(scenario=scenario)
-        if scenario == "highway":
-            config.ppo = PPOConfig(learning_rate=1e-4, gamma=0.995, entropy_coef=0.05, max_grad_norm=30.0)
-            config.rollout = RolloutConfig(trajectory_length=64, batch_size=15_000)
-        for name, value in overrides.items():
+        config = cls(scenario=get_scenario(scenario).name)
+        for name, value in {**get_scenario(scenario).train_defaults, **overrides}.items():
             set_field(config, name, value)
         config.validate()
         return config
 
     def validate(self) -> None:
-        if self.scenario not in SCENARIOS:
-            raise ValueError(f"unknown scenario {self.scenario!r}; choose one of {', '.join(SCENARIOS)}")
+        scenario = get_scenario(self.scenario)
         positive = {"updates": self.updates, "checkpoint_every": self.checkpoint_every,
                     "rollout.trajectory_length": self.rollout.trajectory_length,
                     "rollout.batch_size": self.rollout.batch_size, "rollout.envs_per_worker": self.rollout.envs_per_worker,
@@ -185,14 +177,14 @@ class TrainConfig:
         if self.critic.advantage_norm not in ADVANTAGE_NORMS:
             raise ValueError(f"critic.advantage_norm must be one of {', '.join(ADVANTAGE_NORMS)}, "
                              f"got {self.critic.advantage_norm!r}")
-        if self.styles.adaptive_share > 0.0 and self.scenario == "grf-5v5":
-            raise ValueError("styles.adaptive_share needs success criteria, which grf-5v5 has none of (paper D.1); "
-                             "use styles.eval_share")
+        if self.styles.adaptive_share > 0.0 and not scenario.has_criteria:
+            raise ValueError(f"styles.adaptive_share needs success criteria, which {self.scenario} has none of "
+                             "(paper D.1); use styles.eval_share")
         shares = (self.styles.eval_share, self.styles.adaptive_share)
         if min(shares) < 0.0 or sum(shares) > 1.0:
             raise ValueError(f"styles.eval_share and styles.adaptive_share must be >= 0 with a sum of at most 1, "
                              f"got {shares[0]} and {shares[1]}")
-        check_version(self.scenario, self.env_version)
+        scenario.check_version(self.env_version)
 
     def entropy_coef_at(self, update: int) -> float:
         """The entropy weight of update number ``update`` (0-based), after its linear schedule."""

@@ -1,6 +1,6 @@
 """Rollout workers as Ray actors (``--backend ray``), for one machine or a cluster.
 
-Each worker is an actor holding an :class:`~marl.rollout.EnvGroup`: the same
+Each worker is an actor holding an :class:`~marl.envgroup.EnvGroup`: the same
 envs and commands as a local worker process, so for the same seeds and worker
 count the learner sees the same experience on either backend. Actors are
 created with ``max_restarts=-1``: when one dies (its process crashes or its
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import time
 
-from marl.rollout import WorkerFailure
+from marl.workers import WorkerFailure
 
 _ACTOR_CLASS = None
 
@@ -24,7 +24,7 @@ def _actor_class():
     if _ACTOR_CLASS is None:
         import ray
 
-        from marl.rollout import EnvGroup
+        from marl.envgroup import EnvGroup
 
         @ray.remote(num_cpus=1, max_restarts=-1, max_task_retries=0)
         class EnvGroupActor:

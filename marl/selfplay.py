@@ -22,7 +22,7 @@ import numpy as np
 
 from marl.config import SelfPlayConfig
 from marl.networks import StyleActorCritic
-from marl.rollout import SELF
+from marl.envgroup import SELF
 
 INITIAL_RATING = 1000.0
 

@@ -8,8 +8,8 @@ settings the policy already follows are still drawn now and then. Workers draw a
 (``styles.adaptive_share``) of new episodes with :func:`lagging_style`: a setting by weight,
 the other parameters as the env's uniform generator draws them.
 
-Only scenarios with criteria have lags: highway and the single- and two-player scenarios
-(5v5 is judged by in-game metrics, paper D.1).
+Only scenarios with criteria (``Scenario.has_criteria``) have lags: highway and the single- and
+two-player scenarios (5v5 is judged by in-game metrics, paper D.1).
 """
 
 from __future__ import annotations
@@ -18,9 +18,9 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from envs.scenarios import get_scenario, scenario_names
 from envs.styles import StyleGenerator, StyleKind, StyleSpec, get_spec
 
-ADAPTIVE_SCENARIOS = ("highway", "grf-single-player", "grf-two-player")
 FLOAT_VALUES = (0.0, 0.5, 1.0)
 _MATCH = 0.05  # a Float within this of a value was played at that value
 
@@ -39,19 +39,13 @@ def setting_key(param: str, value: float) -> str:
 
 
 def setting_met(scenario: str, param: str, value: float, record: Mapping[str, Any]) -> bool:
-    """Whether an episode ``record`` (highway: its EpisodeMetrics as a dict; football: its TeamStats as a
-    dict) met the criterion of ``param`` at ``value``."""
-    if scenario == "highway":
-        from envs.highway.metrics import EpisodeMetrics, evaluate_success
-
-        return bool(evaluate_success(EpisodeMetrics(**record), {param: value})[param])
-    if scenario in ("grf-single-player", "grf-two-player"):
-        from envs.football.metrics import TeamStats
-        from envs.football.success import meets
-
-        return meets(param, TeamStats(**record))
-    raise ValueError(f"{scenario} has no success criteria to find lagging settings by; choose one of "
-                     f"{', '.join(ADAPTIVE_SCENARIOS)}")
+    """Whether an episode ``record`` (the scenario's episode stats as JSON) met the criterion of ``param`` at
+    ``value``."""
+    found = get_scenario(scenario)
+    if not found.has_criteria:
+        raise ValueError(f"{scenario} has no success criteria to find lagging settings by; choose one of "
+                         f"{', '.join(scenario_names(lambda s: s.has_criteria))}")
+    return found.meets(param, value, record)
 
 
 def played_settings(spec: StyleSpec, style: np.ndarray) -> list[tuple[str, float]]:
@@ -73,9 +67,9 @@ class LagTracker:
     """Moving averages of each setting's success in training episodes, and the sampling weights from them."""
 
     def __init__(self, scenario: str, decay: float = 0.05, floor: float = 0.05) -> None:
-        if scenario not in ADAPTIVE_SCENARIOS:
+        if not get_scenario(scenario).has_criteria:
             raise ValueError(f"styles.adaptive_share needs success criteria; {scenario} has none "
-                             f"(adaptive sampling works for {', '.join(ADAPTIVE_SCENARIOS)})")
+                             f"(adaptive sampling works for {', '.join(scenario_names(lambda s: s.has_criteria))})")
         self.scenario, self.spec = scenario, get_spec(scenario)
         self.decay, self.floor = decay, floor
         self.success = {setting_key(*s): 0.0 for s in settings(self.spec)}

@@ -25,13 +25,14 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from envs.scenarios import get_scenario
 from envs.styles import get_spec
 from marl.checkpoint import (CHECKPOINT, POLICY, PREVIOUS_CHECKPOINT, atomic_save, load_resume_checkpoint,
                              network_meta, save_policy)
 from marl.config import TrainConfig, set_field
 from marl.networks import StyleActorCritic
 from marl.ppo import Batch, LossStats, make_optimizer, ppo_update
-from marl.rollout import Collector
+from marl.collector import Collector
 from marl.selfplay import OpponentPool
 from marl.style_sampling import LagTracker
 
@@ -88,19 +89,6 @@ def stored_config(run_dir: str | Path) -> TrainConfig:
     return TrainConfig.from_dict(load_resume_checkpoint(run_dir)["config"])
 
 
-# The metric each style parameter steers, for style-conditioned logging (low half vs high half of its values).
-STYLE_METRICS = {
-    "highway": {"speed": "average_speed_mps", "ttc": "average_ttc_s", "change_lane": "lane_changes_per_min",
-                "lane_left": "share_left", "lane_middle": "share_middle", "lane_right": "share_right"},
-    "grf-single-player": {"area_x_front": "mean_x", "area_x_back": "mean_x", "area_y_left": "mean_y",
-                          "area_y_right": "mean_y", "move_dribble": "dribble_ratio", "move_run": "run_ratio"},
-    "grf-two-player": {"hold_ball": "hold_ball", "pass": "passes", "formation_press": "mean_x",
-                       "formation_retreat": "mean_x", "move_dribble": "dribble_ratio"},
-    "grf-5v5": {"goal": "score", "lose_goal": "goals_conceded", "hold_ball": "hold_ball", "pass": "passes",
-                "formation": "formation", "spacing": "spacing", "get_possession": "possession_won"},
-}
-
-
 class Trainer:
     """One run in ``run_dir``."""
 
@@ -136,7 +124,7 @@ class Trainer:
         self.optimizer = make_optimizer(self.net, config.ppo)
         self.generator = torch.Generator().manual_seed(config.seed)
         self.rng = np.random.default_rng(config.seed)
-        self.pool = OpponentPool(config.selfplay, enabled=config.scenario == "grf-5v5")
+        self.pool = OpponentPool(config.selfplay, enabled=get_scenario(config.scenario).self_play)
         self.update = 0
         self.env_steps = 0
         self.history: list[UpdateLog] = []
@@ -256,7 +244,8 @@ class Trainer:
 
     def _summarise(self, chunks, loss: LossStats, transitions: int, steps_per_s: float, seconds: float) -> UpdateLog:
         episodes = [(opponent, summary) for chunk in chunks for opponent, summary in chunk.episodes]
-        learner_team = "ego" if self.config.scenario == "highway" else "team_0"
+        scenario = get_scenario(self.config.scenario)
+        learner_team = scenario.learner_team
         returns, terms, metrics = [], {}, {}
         style_metrics: dict[str, list[tuple[float, float]]] = {}
         spec = get_spec(self.config.scenario)
@@ -273,7 +262,8 @@ class Trainer:
             style = summary.style[learner_team]
             if self.lags is not None:
                 self.lags.record(style, summary.records[learner_team])
-            for param, metric in STYLE_METRICS[self.config.scenario].items():
+            for param, indicator in scenario.indicators.items():
+                metric = indicator.metric
                 value = summary.metrics[learner_team].get(metric)
                 if value is not None:
                     style_metrics.setdefault(f"{metric}|{param}", []).append((float(style[spec.index(param)]), float(value)))

@@ -26,7 +26,7 @@ import torch  # noqa: E402
 from baselines.talar.encoder import EncoderConfig, SentenceEncoder  # noqa: E402
 from baselines.talar.train import EmbeddingCache, TrainConfig, train_talar  # noqa: E402
 from baselines.talar.translator import MODELS_DIR  # noqa: E402
-from lcmsp.instructions import LOW_LEVEL_SCENARIOS, TYPES  # noqa: E402
+from lcmsp.instructions import TYPES, low_level_scenarios  # noqa: E402
 
 
 def _seeds(text: str) -> list[int]:
@@ -55,7 +55,7 @@ def summary_rows(runs: list[dict]) -> list[str]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenario", action="append", choices=LOW_LEVEL_SCENARIOS,
+    parser.add_argument("--scenario", action="append", choices=low_level_scenarios(),
                         help="scenario to train (repeatable; default: all low-level scenarios)")
     parser.add_argument("--out", type=Path, default=MODELS_DIR, help="folder for <scenario>.pt")
     parser.add_argument("--no-save", action="store_true", help="measure only; write no model file")
@@ -74,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_save:
         args.out.mkdir(parents=True, exist_ok=True)
     runs = []
-    for scenario in args.scenario or LOW_LEVEL_SCENARIOS:
+    for scenario in args.scenario or low_level_scenarios():
         for index, seed in enumerate(args.seeds):
             config = TrainConfig(seed=seed, split_seed=seed, encoder=encoder.config)
             if args.frozen:

@@ -66,8 +66,8 @@ def test_football_replay_frame_count_size_and_first_frame(tmp_path) -> None:
                               if k in ("left_team", "right_team", "ball")})
         recorder(env, step)
 
-    recorder = ReplayRecorder("grf-single-player", caption="Dribble up the left wing", width=480)
-    runner = EpisodeRunner(RunConfig(max_steps=12))
+    recorder = ReplayRecorder(caption="Dribble up the left wing")
+    runner = EpisodeRunner(RunConfig(max_steps=12), render=True, render_width=480)
     spec = get_spec("grf-single-player")
     try:
         record = runner.run(EpisodeJob(0, "grf-single-player", "replay", tuple(spec.neutral()), 0, 0, 7), hook=hook)

@@ -12,7 +12,7 @@ import pytest
 
 from envs.styles import get_spec
 from lcmsp.instructions import (
-    COMBINATION_SETS, LOW_LEVEL_SCENARIOS, TACTICS, TYPES, UNSEEN, Instruction, load_instructions, normalise_text,
+    TACTICS, combination_sets, low_level_scenarios, TYPES, UNSEEN, Instruction, load_instructions, normalise_text,
     split, validate_target, write_instructions,
 )
 from lcmsp.instructions.generator import (
@@ -23,7 +23,7 @@ from lcmsp.llm.spec import make_client
 from lcmsp.translator import Translation
 
 
-@pytest.mark.parametrize("scenario", LOW_LEVEL_SCENARIOS)
+@pytest.mark.parametrize("scenario")
 def test_each_type_has_at_least_30_labelled_instructions(scenario):
     records = load_instructions(scenario)
     counts = Counter(r.type for r in records)
@@ -35,10 +35,10 @@ def test_each_type_has_at_least_30_labelled_instructions(scenario):
         for name in spec.names:
             if name not in record.target:
                 assert style[spec.index(name)] == spec.neutral()[spec.index(name)]
-    assert {r.set for r in records} == set(COMBINATION_SETS[scenario])
+    assert {r.set for r in records} == set(combination_sets(scenario))
 
 
-@pytest.mark.parametrize("scenario", LOW_LEVEL_SCENARIOS)
+@pytest.mark.parametrize("scenario")
 def test_unseen_targets_are_held_out_and_types_differ_in_length(scenario):
     records = load_instructions(scenario)
     unseen = {r.target_key for r in records if r.type == UNSEEN}
@@ -205,17 +205,17 @@ WORDS = {"short": (1, 8), "normal": (4, 30), "long": (14, 90), "inference": (4, 
 
 @pytest.fixture(scope="module")
 def corpus():
-    return {scenario: load_instructions(scenario) for scenario in LOW_LEVEL_SCENARIOS}
+    return {scenario: load_instructions(scenario) for scenario in low_level_scenarios()}
 
 
-@pytest.mark.parametrize("scenario", LOW_LEVEL_SCENARIOS)
+@pytest.mark.parametrize("scenario")
 def test_corpus_covers_every_target_at_the_paper_scale(corpus, scenario):
     records = corpus[scenario]
     assert len(records) >= PAPER_SIZES[scenario]
     by_target: dict = {}
     for record in records:
         by_target.setdefault(record.target_key, Counter())[record.type] += 1
-    enumerated = {tuple(sorted(t.items())) for s in COMBINATION_SETS[scenario] for t in enumerate_targets(scenario, s)}
+    enumerated = {tuple(sorted(t.items())) for s in combination_sets(scenario) for t in enumerate_targets(scenario, s)}
     assert len(enumerated) == DISTINCT_TARGETS[scenario]
     assert set(by_target) == enumerated  # every target of every set, and nothing else
     for key, counts in by_target.items():
@@ -225,16 +225,16 @@ def test_corpus_covers_every_target_at_the_paper_scale(corpus, scenario):
             assert all(counts[kind] >= 10 for kind in SEEN_TYPES), (key, counts)
 
 
-@pytest.mark.parametrize("scenario", LOW_LEVEL_SCENARIOS)
+@pytest.mark.parametrize("scenario")
 def test_labels_set_only_meta_behaviours_of_their_set(corpus, scenario):
     spec = get_spec(scenario)
     for record in corpus[scenario]:
         behaviours = {name if name in {p.name for p in spec.float_params} else spec.group_of(name).name
                       for name in record.target}
-        assert behaviours <= set(COMBINATION_SETS[scenario][record.set]), record.id
+        assert behaviours <= set(combination_sets(scenario)[record.set]), record.id
 
 
-@pytest.mark.parametrize("scenario", LOW_LEVEL_SCENARIOS)
+@pytest.mark.parametrize("scenario")
 def test_no_two_instructions_differ_only_in_case_punctuation_or_spacing(corpus, scenario):
     # Stricter than the loader's normalisation: apostrophes and hyphens vanish too ("don't" == "dont").
     squash = [re.sub(r"[^a-z0-9]+", "", r.text.lower()) for r in corpus[scenario]]
@@ -242,14 +242,14 @@ def test_no_two_instructions_differ_only_in_case_punctuation_or_spacing(corpus, 
     assert repeated == []
 
 
-@pytest.mark.parametrize("scenario", LOW_LEVEL_SCENARIOS)
+@pytest.mark.parametrize("scenario")
 def test_types_keep_their_lengths(corpus, scenario):
     for record in corpus[scenario]:
         low, high = WORDS[record.type]
         assert low <= len(record.text.split()) <= high, (record.id, record.text)
 
 
-@pytest.mark.parametrize("scenario", LOW_LEVEL_SCENARIOS)
+@pytest.mark.parametrize("scenario")
 def test_corpus_reads_like_users_write(corpus, scenario):
     records = corpus[scenario]
     shorts = [r.text for r in records if r.type == "short"]
@@ -262,7 +262,7 @@ def test_corpus_reads_like_users_write(corpus, scenario):
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-@pytest.mark.parametrize("scenario", LOW_LEVEL_SCENARIOS)
+@pytest.mark.parametrize("scenario")
 def test_no_unseen_style_reaches_talars_training_part(corpus, scenario, seed):
     records = corpus[scenario]
     unseen = {r.target_key for r in records if r.type == UNSEEN}

@@ -15,7 +15,7 @@ from marl.checkpoint import load_inference_policy
 from marl.config import TrainConfig
 from marl.networks import StyleActorCritic
 from marl.config import NetworkConfig
-from marl.rollout import Collector
+from marl.collector import Collector
 from marl.trainer import Trainer
 
 SMALL = {"rollout.batch_size": 128, "rollout.trajectory_length": 32, "network.hidden": 32, "network.style_hidden": 16}

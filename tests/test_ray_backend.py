@@ -10,7 +10,7 @@ import torch
 
 from marl.config import NetworkConfig, TrainConfig
 from marl.networks import StyleActorCritic
-from marl.rollout import Collector
+from marl.collector import Collector
 from marl.trainer import Trainer
 
 SMALL = {"rollout.batch_size": 128, "rollout.trajectory_length": 32, "network.hidden": 32, "network.style_hidden": 16,

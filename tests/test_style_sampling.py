@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from envs.styles import StyleGenerator, get_spec
-from marl.rollout import EnvGroup
+from marl.envgroup import EnvGroup
 
 
 def test_eval_like_styles_put_floats_at_0_half_or_1_and_at_most_one_exclusive_option_on():

@@ -17,8 +17,8 @@ from baselines.talar.train import (
 )
 from baselines.talar.translator import TalarTranslator, default_model_path
 from envs.styles import get_spec
-from lcmsp.demo import DEFAULT_INSTRUCTIONS
-from lcmsp.instructions import LOW_LEVEL_SCENARIOS, UNSEEN, load_instructions, split
+from envs.scenarios import get_scenario
+from lcmsp.instructions import UNSEEN, low_level_scenarios, load_instructions, split
 from lcmsp.translator import degree_keys, make_translator
 
 
@@ -61,7 +61,7 @@ def test_encoder_rejects_a_folder_that_is_not_a_model(tmp_path):
         SentenceEncoder(EncoderConfig(pooling="max"))
 
 
-@pytest.mark.parametrize("scenario", LOW_LEVEL_SCENARIOS + ("grf-5v5",))
+@pytest.mark.parametrize("scenario", low_level_scenarios() + ("grf-5v5",))
 def test_heads_come_from_the_spec(scenario):
     spec = get_spec(scenario)
     heads = build_heads(spec)
@@ -148,7 +148,7 @@ def test_bad_input_gets_a_clear_error_or_a_reported_truncation(highway_run, enco
     get_spec("highway").validate(short.style)
 
 
-@pytest.mark.parametrize("scenario", LOW_LEVEL_SCENARIOS)
+@pytest.mark.parametrize("scenario")
 def test_shipped_model_translates_offline_above_chance(scenario):
     assert default_model_path(scenario).stat().st_size < 5_000_000  # adapters and heads, not an encoder copy
     translator = make_translator("talar", scenario=scenario)
@@ -213,11 +213,11 @@ def test_finetuned_model_file_loads_over_the_packaged_encoder(tiny_finetune, tmp
         TalarTranslator(loaded, SentenceEncoder(EncoderConfig(pooling=result.model.encoder["pooling"])))
 
 
-@pytest.mark.parametrize("scenario", LOW_LEVEL_SCENARIOS)
+@pytest.mark.parametrize("scenario")
 def test_shipped_model_translates_the_demo_defaults_to_their_labels(scenario):
     translator = make_translator("talar", scenario=scenario)
     records = {r.id: r for r in load_instructions(scenario)}
-    for record_id in DEFAULT_INSTRUCTIONS[scenario]:
+    for record_id in get_scenario(scenario).demo.instructions:
         record = records[record_id]
         translation = translator.translate(scenario, record.text)
         assert np.array_equal(translation.style, record.style()), (record.text, translation.reasoning)

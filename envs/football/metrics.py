@@ -100,3 +100,20 @@ class TeamStats:
 
     def to_json(self) -> dict:
         return asdict(self)
+
+    def copy(self) -> "TeamStats":
+        """An independent copy (a mark to measure later steps from, :meth:`since`)."""
+        return TeamStats(**{**asdict(self), "moves": dict(self.moves), "goal_shot_zones": list(self.goal_shot_zones)})
+
+    def since(self, earlier: "TeamStats") -> "TeamStats":
+        """The record of the steps played after ``earlier`` (a :meth:`copy` of this record, taken then)."""
+        values = {}
+        for name, value in asdict(self).items():
+            before = getattr(earlier, name)
+            if name == "moves":
+                values[name] = {kind: value[kind] - before.get(kind, 0) for kind in value}
+            elif name == "goal_shot_zones":
+                values[name] = list(value[len(before):])
+            else:
+                values[name] = value - before
+        return TeamStats(**values)

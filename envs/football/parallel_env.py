@@ -43,7 +43,7 @@ from envs.football.engine import ACTION_NAMES, BUILTIN_AI_ACTION, N_ACTIONS, Eng
 from envs.football.events import EventDetector
 from envs.football.features import FeatureEncoder, FeatureLayout
 from envs.football.metrics import TeamStats
-from envs.football.render import FootballFrame, FootballRenderer, caption_text
+from envs.football.render import FootballFrame, FootballRenderer, PitchLayout, caption_text
 from envs.football.rewards import RewardModel
 from envs.football.scenarios import FootballScenario, episode_plan, random_layout
 from envs.football.team_view import team_view
@@ -66,6 +66,7 @@ class FootballStyleEnv(ParallelEnv):
         opponent_difficulty: float = 0.05,
         invalid_action: str = "raise",
         render_mode: str | None = None,
+        render_width: int = 640,
     ) -> None:
         """
         Args:
@@ -77,9 +78,11 @@ class FootballStyleEnv(ParallelEnv):
                 or ``"idle"`` (it is replaced by idle and reported in
                 ``infos[agent]["replaced_action"]``).
             render_mode: ``None`` or ``"rgb_array"`` (one step is 100 ms of game time: 10 frames per second).
+            render_width: the drawn frame's width in pixels (its height follows the pitch's proportions).
         """
         self._init_kwargs = {"opponent": opponent, "opponent_difficulty": opponent_difficulty,
-                             "invalid_action": invalid_action, "render_mode": render_mode}
+                             "invalid_action": invalid_action, "render_mode": render_mode,
+                             "render_width": render_width}
         opponent = opponent or ("agents" if scenario.both_teams_can_be_agents else "builtin_ai")
         if opponent not in OPPONENTS:
             raise ValueError(f"opponent must be one of {OPPONENTS}, got {opponent!r}")
@@ -92,6 +95,9 @@ class FootballStyleEnv(ParallelEnv):
         self.scenario = scenario
         self.spec = get_spec(scenario.spec_name)
         self.render_mode = render_mode
+        self.render_caption: str | None = None
+        """The text under the drawn pitch; None shows team_0's current style."""
+        self._render_layout = PitchLayout(width=int(render_width))
         self._renderer: FootballRenderer | None = None
         self._invalid_action = invalid_action
         self._plan = episode_plan(scenario)
@@ -214,7 +220,7 @@ class FootballStyleEnv(ParallelEnv):
         self._events.step(views, match_over=False)
         self._views = views
         if self.render_mode is not None:
-            self._renderer = FootballRenderer(self.team_side("team_0"))
+            self._renderer = FootballRenderer(self.team_side("team_0"), self._render_layout)
             self._renderer.observe(FootballFrame.from_raw(raw, self._engine.steps))
         observations = self._observe(views)
         infos = {agent: {"team": self.teams[self._agent_team[agent]],
@@ -319,7 +325,8 @@ class FootballStyleEnv(ParallelEnv):
             return None
         if self._renderer is None:
             raise ValueError(f"{self.scenario.name}: call reset() before render()")
-        self._renderer.caption = "team_0 " + caption_text(None, self.spec.to_dict(self._styles[0]))
+        self._renderer.caption = (self.render_caption if self.render_caption is not None
+                                  else "team_0 " + caption_text(None, self.spec.to_dict(self._styles[0])))
         return self._renderer.render(FootballFrame.from_raw(self._engine.last_observation, self._engine.steps))
 
     # ------------------------------------------------------------- state

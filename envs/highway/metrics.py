@@ -165,25 +165,26 @@ class EpisodeRecorder:
     def __len__(self) -> int:
         return len(self._steps)
 
-    def summary(self) -> EpisodeMetrics:
-        """The episode so far; before the first step every average is NaN."""
-        count = len(self._steps)
+    def summary(self, since: int = 0) -> EpisodeMetrics:
+        """The episode so far (from step ``since`` on); before the first step every average is NaN."""
+        steps = self._steps[since:]
+        count = len(steps)
 
         def mean(values: list[float]) -> float:
             return float(np.mean(values)) if count else math.nan
 
         return EpisodeMetrics(
             steps=count,
-            average_speed_mps=mean([s.speed_mps for s in self._steps]),
-            average_ttc_s=mean([s.ttc_s for s in self._steps]),
-            lane_change_action_ratio=mean([float(s.lane_change_action) for s in self._steps]),
-            lane_change_ratio=mean([float(s.lane_changed) for s in self._steps]),
-            lane_changes_per_min=(sum(s.lane_change_completed for s in self._steps) * 60.0 / (count * self._step_s)
+            average_speed_mps=mean([s.speed_mps for s in steps]),
+            average_ttc_s=mean([s.ttc_s for s in steps]),
+            lane_change_action_ratio=mean([float(s.lane_change_action) for s in steps]),
+            lane_change_ratio=mean([float(s.lane_changed) for s in steps]),
+            lane_changes_per_min=(sum(s.lane_change_completed for s in steps) * 60.0 / (count * self._step_s)
                                   if count else math.nan),
-            share_left=mean([float(s.lane_group == "left") for s in self._steps]),
-            share_middle=mean([float(s.lane_group == "middle") for s in self._steps]),
-            share_right=mean([float(s.lane_group == "right") for s in self._steps]),
-            crashed=any(s.crashed for s in self._steps),
+            share_left=mean([float(s.lane_group == "left") for s in steps]),
+            share_middle=mean([float(s.lane_group == "middle") for s in steps]),
+            share_right=mean([float(s.lane_group == "right") for s in steps]),
+            crashed=any(s.crashed for s in steps),
         )
 
 

@@ -229,9 +229,9 @@ class HighwayStyleEnv(gym.Env):
         return self._style.copy()
 
     # ------------------------------------------------------------- metrics
-    def episode_metrics(self) -> EpisodeMetrics:
-        """Table 3 / Table 10 indicators of the steps taken since the last reset."""
-        return self._recorder.summary()
+    def episode_metrics(self, since: int = 0) -> EpisodeMetrics:
+        """Table 3 / Table 10 indicators of the steps taken since the last reset (from step ``since`` on)."""
+        return self._recorder.summary(since)
 
     @property
     def sim(self) -> HighwayEnv:

@@ -18,8 +18,9 @@ HELP = "translate a few instructions, play the shipped policy under each and jud
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("instructions", nargs="*", metavar="INSTRUCTION",
                         help="instructions, or dataset ids such as normal-034 (default: a few from the dataset)")
-    parser.add_argument("--scenario", default="grf-single-player",
-                        choices=["grf-single-player", "grf-two-player", "highway"])
+    from lcmsp.demo import DEFAULT_SCENARIO, demo_scenarios
+
+    parser.add_argument("--scenario", default=DEFAULT_SCENARIO, choices=demo_scenarios())
     parser.add_argument("--checkpoint", default=None,
                         help="policy.pt or run folder (default: the shipped checkpoints/SCENARIO/policy.pt); "
                         "'random' for a random policy")

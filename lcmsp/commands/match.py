@@ -25,33 +25,48 @@ def run(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
-    from envs.football import grf_5v5_v0
-    from lcmsp.demo import default_checkpoint
+    from envs.scenarios import get_scenario
+    from marl.play import Hook, play
     from marl.policy import load_policy
+    from marl.shipped import find_shipped_policy
 
-    if not 1 <= args.steps <= 3000:
-        raise ValueError(f"--steps must be between 1 and 3000, got {args.steps}")
+    scenario = get_scenario("grf-5v5")
+    if not 1 <= args.steps <= scenario.max_steps:
+        raise ValueError(f"--steps must be between 1 and {scenario.max_steps}, got {args.steps}")
     source = args.checkpoint
     if source is None:
-        source = str(default_checkpoint("grf-5v5")) if default_checkpoint("grf-5v5").is_file() else "random"
-    policy = load_policy(source, "grf-5v5", seed=args.seed)
-    env = grf_5v5_v0.parallel_env()
-    observations, infos = env.reset(seed=args.seed)
-    sides = {team: infos[f"{team}_player_0"]["side"] for team in env.teams}
-    styles = {team: env.spec.to_dict(env.style(f"{team}_player_0")) for team in env.teams}
-    returns = dict.fromkeys(env.teams, 0.0)
-    for _ in tqdm(range(args.steps), desc="5v5 match", unit="step", disable=args.json):
-        actions = policy.act(observations)
-        observations, rewards, *_ = env.step(actions)
-        for agent, reward in rewards.items():
-            returns[agent.rsplit("_player_", 1)[0]] += reward / env.scenario.outfield_per_team
-        if not env.agents:
-            break
-    metrics = {team: env.team_stats(team).metrics() for team in env.teams}
-    env.close()
+        shipped = find_shipped_policy(scenario.name)
+        source = str(shipped) if shipped is not None else "random"
+    policy = load_policy(source, scenario.name, seed=args.seed)
+    env = scenario.make_env(int(getattr(policy, "env_version", 0)), **scenario.env_kwargs(opponent="policy"))
+    start: dict = {}
+
+    class Progress(Hook):
+        def __init__(self) -> None:
+            self.bar = tqdm(total=args.steps, desc="5v5 match", unit="step", disable=args.json)
+
+        def on_reset(self, env, observations, infos) -> None:
+            start["sides"] = {team: infos[f"{team}_player_0"]["side"] for team in env.teams}
+            start["styles"] = {team: scenario.spec.to_dict(env.style(f"{team}_player_0")) for team in env.teams}
+
+        def after_step(self, env, transition) -> None:
+            self.bar.update(1)
+
+        def on_end(self, env, result) -> None:
+            self.bar.close()
+
+    try:
+        played = play(env, policy, [Progress()], seed=args.seed, max_steps=args.steps)
+        players = env.scenario.outfield_per_team
+        returns = dict.fromkeys(env.teams, 0.0)
+        for agent, value in played.returns.items():
+            returns[agent.rsplit("_player_", 1)[0]] += value / players
+        metrics = {team: scenario.metrics(scenario.stats(env, team)) for team in env.teams}
+    finally:
+        env.close()
     result = {"policy": source}
-    result.update({team: {"side": sides[team], "style": styles[team], "return": returns[team], "metrics": metrics[team]}
-              for team in metrics})
+    result.update({team: {"side": start["sides"][team], "style": start["styles"][team], "return": returns[team],
+                          "metrics": metrics[team]} for team in metrics})
     if args.json:
         print(json.dumps(result, indent=2))
         return 0

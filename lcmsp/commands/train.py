@@ -8,13 +8,14 @@ from __future__ import annotations
 
 import argparse
 
-from marl.config import SCENARIOS, TrainConfig, field_types, set_field
+from envs.scenarios import scenario_names
+from marl.config import TrainConfig, field_types, set_field
 
 HELP = "train a style-conditioned policy (dual-clip PPO) and write checkpoints, logs and TensorBoard files"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--scenario", required=True, choices=SCENARIOS)
+    parser.add_argument("--scenario", required=True, choices=scenario_names())
     parser.add_argument("--run-dir", default=None, help="output folder (default runs/<scenario>-seed<seed>)")
     parser.add_argument("--resume", action="store_true", help="continue the run in --run-dir from its checkpoint")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -3,7 +3,7 @@
 A prompt is built for one scenario from four parts that stay fixed for it and
 one that changes:
 
-1. a background paragraph about the scenario (:data:`BACKGROUNDS`);
+1. a background paragraph about the scenario (``Scenario.description``);
 2. an introduction of every style, generated from the scenario's
    :class:`~envs.styles.StyleSpec` (never a hand-written list);
 3. a table of the two style types and how each is answered;
@@ -25,6 +25,7 @@ import json
 from dataclasses import dataclass
 from typing import Mapping
 
+from envs.scenarios import get_scenario
 from envs.styles import OptionGroup, StyleParam, StyleSpec
 from lcmsp.translator import FLOAT_DEGREES, NO_PREFERENCE, degree_keys, neutral_degrees
 
@@ -44,33 +45,6 @@ _TYPE_TABLE = f"""| Style type | What you write | How to read it |
 |---|---|---|
 | Float | a whole number from 0 to {FLOAT_DEGREES} | 0: avoid or ignore this behaviour entirely; {FLOAT_DEGREES // 2}: no particular preference; {FLOAT_DEGREES}: seek it as much as possible |
 | Option | an option index (0, 1, ...) or {NO_PREFERENCE} | the index of the one option the instruction calls for; {NO_PREFERENCE} when it calls for none of them |"""
-
-BACKGROUNDS: dict[str, str] = {
-    "highway": (
-        "The policy drives one car on a straight four-lane motorway, all lanes in the same direction, "
-        "among about fifty other vehicles that drive on their own. Ten times a second it picks a "
-        "driving action: move one lane left, keep going, move one lane right, speed up or slow down. "
-        "A drive lasts 40 seconds and ends at once if the car crashes."
-    ),
-    "grf-single-player": (
-        "The policy plays Google Research Football, in a drill where our side has a single outfield player "
-        "against an opposing side that acts on its own. The ball starts somewhere random on the pitch with "
-        "our player near it. A drill lasts at most 400 steps (40 seconds of play) and stops when a goal is scored."
-    ),
-    "grf-two-player": (
-        "The policy plays Google Research Football, in a drill where our side has two outfield players "
-        "against an opposing side that acts on its own. The ball starts somewhere random on the pitch with "
-        "one of our players near it. A drill lasts at most 400 steps (40 seconds of play) and stops when a "
-        "goal is scored."
-    ),
-    "grf-5v5": (
-        "The policy plays a whole five-a-side match of Google Research Football: each team has a goalkeeper "
-        "and four outfield players, and the normal laws apply (offside, throw-ins, corners, fouls and cards). "
-        "The policy moves our four outfield players; our goalkeeper is handled by something else. "
-        "A match runs for 3000 steps."
-    ),
-}
-
 
 @dataclass(frozen=True)
 class Example:
@@ -229,12 +203,9 @@ def _examples(spec: StyleSpec) -> str:
 
 def build_prompt(spec: StyleSpec, instruction: str) -> str:
     """The full user prompt asking for the degree table of ``instruction``."""
-    try:
-        background = BACKGROUNDS[spec.scenario]
-    except KeyError:
-        raise ValueError(
-            f"no DTP background text for scenario {spec.scenario!r}; add one to lcmsp.dtp.prompts.BACKGROUNDS"
-        ) from None
+    background = get_scenario(spec.scenario).description
+    if not background:
+        raise ValueError(f"no DTP background text for scenario {spec.scenario!r}; give its Scenario a description")
     sections = [
         f"Scenario\n{background} The way it behaves is set by style parameters.",
         f"{_STYLE_INTRO}\n\n{_TYPE_TABLE}",

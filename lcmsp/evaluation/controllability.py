@@ -4,7 +4,7 @@ For every style parameter of a scenario, episodes are played at each of its
 settings (Float: 0, 0.5, 1; a Bool option: on, with the rest of its group
 off, against the whole group off), every other parameter drawn per episode
 by the training style generator, as Table 3 does. The parameter's own
-indicator (:data:`RESPONSES`) is read from each episode and the parameter
+indicator (``Scenario.indicators``) is read from each episode and the parameter
 **responds** when both hold:
 
 * the Spearman rank correlation between setting and indicator over episodes,
@@ -27,13 +27,15 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
+from envs import scenarios
+from envs.scenarios import get_scenario
 from envs.styles import StyleKind, StyleSpec, get_spec
 from lcmsp.evaluation.episodes import EpisodeJob, EpisodeRecord
 from lcmsp.evaluation.metrics import flat_metrics
 from lcmsp.evaluation.style_eval import indicator_jobs
 
 CONTROLLABILITY = "controllability"
-MEETS = "meets"
+MEETS = scenarios.MEETS
 """Indicator name of "the episode met this option's Table 10 criterion" (0 or 1)."""
 
 
@@ -49,59 +51,10 @@ class Response:
     """Least difference between the extreme settings' means, in the direction, that counts."""
 
 
-def _meets(needed: float = 0.5) -> Response:
-    return Response(MEETS, +1, needed)
-
-
-_SMALL_SHARED = {
-    "shot_goal_area": _meets(), "shot_penalty_area": _meets(), "move_run": _meets(), "move_dribble": _meets(),
-}
-RESPONSES: dict[str, dict[str, Response]] = {
-    # Needed gaps from envs/highway/metrics.py's Table 10 ranges: speed high starts at 27.5 m/s and low ends at
-    # 22.5; TTC 8.5 against 7.5 s; lane changes 6 against 1.5 per minute; a lane group's criterion share
-    # (0.5 for one lane, 0.75 for the two middle ones) less its share of the road (0.25, 0.5).
-    "highway": {
-        "speed": Response("average_speed_mps", +1, 5.0),
-        "ttc": Response("average_ttc_s", +1, 1.0),
-        "change_lane": Response("lane_changes_per_min", +1, 4.5),
-        "lane_left": Response("share_left", +1, 0.25),
-        "lane_middle": Response("share_middle", +1, 0.25),
-        "lane_right": Response("share_right", +1, 0.25),
-    },
-    "grf-single-player": {
-        **{f"area_x_{area}": _meets() for area in ("front", "middle", "back")},
-        **{f"area_y_{area}": _meets() for area in ("left", "centre", "right")},
-        **_SMALL_SHARED,
-    },
-    "grf-two-player": {
-        "hold_ball": _meets(), "pass": _meets(),
-        **{f"formation_{kind}": _meets() for kind in ("retreat", "balanced", "press")},
-        **_SMALL_SHARED,
-    },
-    # Table 12's directions; lose_goal weights the penalty for a goal conceded, so it lowers goals conceded.
-    "grf-5v5": {
-        "win": Response("win", +1, 0.0),
-        "goal": Response("score", +1, 0.0),
-        "lose_goal": Response("goals_conceded", -1, 0.0),
-        "hold_ball": Response("hold_ball", +1, 0.0),
-        "get_possession": Response("possession_won", +1, 0.0),
-        "formation": Response("formation", +1, 0.0),
-        "spacing": Response("spacing", +1, 0.0),
-        "pass": Response("passes", +1, 0.0),
-        "shot_goal_area": Response("goal_area_shots", +1, 0.0),
-        "shot_penalty_area": Response("penalty_area_shots", +1, 0.0),
-        "move_run": Response("run_ratio", +1, 0.0),
-        "move_dribble": Response("dribble_ratio", +1, 0.0),
-        "move_sprint": Response("sprint_ratio", +1, 0.0),
-    },
-}
-"""Scenario -> style parameter -> its indicator, the paper's direction and the gap that counts."""
-
-
 def response(scenario: str, param: str) -> Response:
-    """The :class:`Response` of one parameter; unknown names raise, naming the known ones."""
-    get_spec(scenario).param(param)
-    return RESPONSES[scenario][param]
+    """The :class:`Response` of one parameter, from its scenario's indicator; unknown names raise."""
+    indicator = get_scenario(scenario).indicator(param)
+    return Response(indicator.controlled_metric, indicator.direction, indicator.needed)
 
 
 def setting_style(spec: StyleSpec, drawn: np.ndarray, name: str, value: float) -> np.ndarray:
@@ -128,10 +81,7 @@ def indicator_value(scenario: str, param: str, stats: Mapping[str, Any]) -> floa
     """One episode's indicator of ``param``."""
     metric = response(scenario, param).metric
     if metric == MEETS:
-        from envs.football.metrics import TeamStats
-        from envs.football.success import meets
-
-        return float(meets(param, TeamStats(**stats)))
+        return float(get_scenario(scenario).meets(param, 1.0, stats))
     return float(flat_metrics(scenario, stats)[metric])
 
 

@@ -15,13 +15,10 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from envs.styles import get_spec
-
-from envs.versions import ENV_VERSIONS
+from envs.scenarios import Scenario, get_scenario
+from marl.play import Hook, play
 
 OPPONENTS = ("builtin_ai", "policy")
-SCENARIOS = tuple(ENV_VERSIONS)
-OUR_TEAM = "team_0"
 
 
 @dataclass(frozen=True)
@@ -70,9 +67,7 @@ class EpisodeJob:
     """Grouping keys: translator, instruction_id, type, set, tactic, param, value, label."""
 
     def __post_init__(self) -> None:
-        if self.scenario not in SCENARIOS:
-            raise ValueError(f"unknown scenario {self.scenario!r}; choose one of {', '.join(SCENARIOS)}")
-        get_spec(self.scenario).validate(self.style)
+        get_scenario(self.scenario).spec.validate(self.style)
 
 
 @dataclass
@@ -113,20 +108,44 @@ StepHook = Callable[[Any, int], None]
 """Called with (env, step) after reset (step 0) and after every step, e.g. to record a replay."""
 
 
-class EpisodeRunner:
-    """Plays jobs, keeping one environment and policy per scenario alive between episodes."""
+class _StepCallback(Hook):
+    """A :data:`StepHook` as a :class:`marl.play.Hook`."""
 
-    def __init__(self, config: RunConfig, render: bool = False) -> None:
+    def __init__(self, callback: StepHook) -> None:
+        self.callback = callback
+
+    def on_reset(self, env, observations, infos) -> None:
+        self.callback(env, 0)
+
+    def after_step(self, env, transition) -> None:
+        self.callback(env, transition.step)
+
+
+class EpisodeRunner:
+    """Plays jobs, keeping one environment and policy per scenario alive between episodes.
+
+    ``render``: build the envs with ``render_mode="rgb_array"`` (replays), frames
+    ``render_width`` pixels wide where the env lets the width be set.
+    """
+
+    def __init__(self, config: RunConfig, render: bool = False, render_width: int | None = None) -> None:
         self.config = config
         self._render = render
-        self._envs: dict[str, Any] = {}
+        self._render_width = render_width
+        self._envs: dict[Any, Any] = {}
         self._policies: dict[str, Any] = {}
 
     def run(self, job: EpisodeJob, hook: StepHook | None = None) -> EpisodeRecord:
+        scenario = get_scenario(job.scenario)
         policy = self._policy(job)
-        if job.scenario == "highway":
-            return self._run_highway(job, policy, hook)
-        return self._run_football(job, policy, hook)
+        env = self._env(scenario, self._version(policy))
+        team = scenario.learner_team
+        # 5v5 against the policy: team_1's style is drawn by the env from the reset seed.
+        options = {"styles": {team: np.asarray(job.style, dtype=np.float32)}}
+        result = play(env, policy, [_StepCallback(hook)] if hook else [], seed=job.env_seed, options=options,
+                      max_steps=self.config.max_steps, deterministic=self.config.deterministic)
+        side = env.team_side(team) if hasattr(env, "team_side") else None
+        return EpisodeRecord(job, result.steps, not result.ended, scenario.stats(env, team), side)
 
     def close(self) -> None:
         for env in self._envs.values():
@@ -149,63 +168,10 @@ class EpisodeRunner:
             return self.config.env_version
         return int(getattr(policy, "env_version", 0))
 
-    def _env(self, scenario: str, version: int = 0):
-        env = self._envs.get((scenario, version))
-        if env is not None:
-            return env
-        if scenario == "highway":
-            import gymnasium as gym
-
-            import envs  # noqa: F401  (registers the lcmsp/HighwayStyle ids)
-            from envs.versions import HIGHWAY_IDS, check_version
-
-            check_version(scenario, version)
-            env = gym.make(HIGHWAY_IDS[version], render_mode="rgb_array" if self._render else None)
-        else:
-            import importlib
-
-            from envs.versions import football_module_name
-
-            module = importlib.import_module(football_module_name(scenario, version))
-            kwargs: dict[str, Any] = {"opponent_difficulty": self.config.opponent_difficulty}
-            if scenario == "grf-5v5":
-                kwargs["opponent"] = "agents" if self.config.opponent == "policy" else "builtin_ai"
-            env = module.parallel_env(**kwargs)
-        self._envs[(scenario, version)] = env
+    def _env(self, scenario: Scenario, version: int = 0):
+        env = self._envs.get((scenario.name, version))
+        if env is None:
+            kwargs = scenario.env_kwargs(opponent=self.config.opponent, opponent_difficulty=self.config.opponent_difficulty,
+                                         render=self._render, render_width=self._render_width)
+            env = self._envs[(scenario.name, version)] = scenario.make_env(version, **kwargs)
         return env
-
-    def _run_highway(self, job: EpisodeJob, policy, hook: StepHook | None) -> EpisodeRecord:
-        env = self._env("highway", self._version(policy))
-        observation, _ = env.reset(seed=job.env_seed, options={"style": np.asarray(job.style, dtype=np.float32)})
-        if hook:
-            hook(env, 0)
-        steps, done = 0, False
-        while not done and not self._limit_reached(steps):
-            action = policy.act({"ego": observation}, deterministic=self.config.deterministic)["ego"]
-            observation, _, terminated, truncated, _ = env.step(int(action))
-            steps += 1
-            done = terminated or truncated
-            if hook:
-                hook(env, steps)
-        stats = env.unwrapped.episode_metrics().as_dict()
-        return EpisodeRecord(job, steps, not done, stats)
-
-    def _run_football(self, job: EpisodeJob, policy, hook: StepHook | None) -> EpisodeRecord:
-        env = self._env(job.scenario, self._version(policy))
-        style = np.asarray(job.style, dtype=np.float32)
-        # 5v5 against the policy: team_1's style is drawn by the env from the reset seed.
-        observations, _ = env.reset(seed=job.env_seed, options={"styles": {OUR_TEAM: style}})
-        if hook:
-            hook(env, 0)
-        steps = 0
-        while env.agents and not self._limit_reached(steps):
-            actions = policy.act(observations, deterministic=self.config.deterministic)
-            observations, *_ = env.step(actions)
-            steps += 1
-            if hook:
-                hook(env, steps)
-        stats = env.team_stats(OUR_TEAM).to_json()
-        return EpisodeRecord(job, steps, bool(env.agents), stats, env.team_side(OUR_TEAM))
-
-    def _limit_reached(self, steps: int) -> bool:
-        return self.config.max_steps is not None and steps >= self.config.max_steps

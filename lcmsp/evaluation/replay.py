@@ -1,12 +1,14 @@
 """Replays of evaluation episodes, written as GIF or MP4 (paper Figure 6).
 
+Every frame is the env's own ``render()`` (``render_mode="rgb_array"``):
+
 * **Football**: the env's 2D top-down drawing (:mod:`envs.football.render`)
   of the engine's raw observations, with the active instruction and style in
   the caption band under the pitch.
-* **Highway**: highway-env's own renderer (``render_mode="rgb_array"``,
-  offscreen) with the same caption band. highway-env draws nothing under
-  ``SDL_VIDEODRIVER=dummy``, so the recorder switches an unset or ``dummy``
-  driver to SDL's ``offscreen`` one (no display needed).
+* **Highway**: highway-env's own renderer (offscreen) with the same caption
+  band. highway-env draws nothing under ``SDL_VIDEODRIVER=dummy``, so the
+  recorder switches an unset or ``dummy`` driver to SDL's ``offscreen`` one
+  (no display needed).
 
 :class:`ReplayRecorder` is a step hook for
 :meth:`lcmsp.evaluation.episodes.EpisodeRunner.run`.
@@ -16,7 +18,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -42,36 +44,39 @@ def add_caption(frame: np.ndarray, caption: str, height: int = 58) -> np.ndarray
 
 
 class ReplayRecorder:
-    """A step hook collecting one replay frame every ``every`` steps (and always the first)."""
+    """A step hook collecting one frame every ``every`` steps (and always the first), drawn by the env.
 
-    def __init__(self, scenario: str, caption: str = "", width: int = 640, every: int = 1) -> None:
+    The env must be built with ``render_mode="rgb_array"``. An env that draws its
+    own caption band (``render_caption``, the football envs) gets ``caption``;
+    another one's frames get the band added under them.
+    """
+
+    def __init__(self, caption: str = "", every: int = 1) -> None:
         if every < 1:
             raise ValueError(f"frame interval must be at least 1 step, got {every}")
-        self.scenario = scenario
         self.caption = caption
-        self.width = width
         self.every = every
         self.frames: list[np.ndarray] = []
-        self._renderer: FootballRenderer | None = None
-        if scenario == "highway" and os.environ.get("SDL_VIDEODRIVER", "dummy") == "dummy":
-            # highway-env's viewer draws nothing under SDL's "dummy" driver (graphics.py disables
-            # itself); SDL's "offscreen" driver needs no display and draws.
-            os.environ["SDL_VIDEODRIVER"] = "offscreen"
+        use_offscreen_sdl()
 
     def __call__(self, env: Any, step: int) -> None:
-        if self.scenario == "highway":
-            if step % self.every == 0:
-                self.frames.append(add_caption(env.render(), self.caption))
+        if step % self.every:
             return
-        if step == 0:
-            self._renderer = FootballRenderer(env.team_side("team_0"), PitchLayout(width=self.width),
-                                              caption=self.caption)
-        frame = FootballFrame.from_raw(env.raw_observation(), step)
-        # Trails and passes follow every step; only every `every`-th step is drawn.
-        if step % self.every == 0:
-            self.frames.append(self._renderer.draw(frame))
+        if hasattr(env, "render_caption"):
+            env.render_caption = self.caption
+            frame = env.render()
         else:
-            self._renderer.observe(frame)
+            frame = add_caption(env.render(), self.caption)
+        if frame is None:
+            raise ValueError("the env drew no frame: build it with render_mode='rgb_array'")
+        self.frames.append(np.asarray(frame, dtype=np.uint8))
+
+
+def use_offscreen_sdl() -> None:
+    """highway-env's viewer draws nothing under SDL's "dummy" driver (graphics.py disables itself);
+    SDL's "offscreen" driver needs no display and draws. An unset or dummy driver is switched to it."""
+    if os.environ.get("SDL_VIDEODRIVER", "dummy") == "dummy":
+        os.environ["SDL_VIDEODRIVER"] = "offscreen"
 
 
 def write_video(frames: Sequence[np.ndarray], path: str | Path, fps: float = 10.0) -> Path:

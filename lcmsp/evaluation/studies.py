@@ -28,13 +28,14 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from envs.scenarios import get_scenario
 from envs.styles import get_spec
 from lcmsp.evaluation import controllability, execution, style_eval
 from lcmsp.evaluation.alignment import TranslationRecord, translate_instructions
 from lcmsp.evaluation.episodes import EpisodeJob, EpisodeRunner, RunConfig, episode_seed
 from lcmsp.evaluation.report import Results, save_results, write_report
 from lcmsp.evaluation.workers import run_jobs
-from lcmsp.instructions import ABSTRACT, LOW_LEVEL_SCENARIOS, Instruction, load_instructions, split
+from lcmsp.instructions import ABSTRACT, Instruction, low_level_scenarios, load_instructions, split
 
 TRANSLATION_STUDIES = ("alignment", "execution")
 STYLE_STUDIES = ("indicators", "combinations", "extremes", "sweep", "controllability")
@@ -104,8 +105,9 @@ class StudyConfig:
             raise ValueError(f"max instructions must be at least 1, got {self.max_instructions}")
         if self.workers < 1:
             raise ValueError(f"workers must be at least 1, got {self.workers}")
-        if self.study == "combinations" and self.scenario not in LOW_LEVEL_SCENARIOS:
-            raise ValueError(f"{self.scenario} has no combination sets; Table 11 covers {', '.join(LOW_LEVEL_SCENARIOS)}")
+        if self.study == "combinations" and not get_scenario(self.scenario).combination_sets:
+            raise ValueError(f"{self.scenario} has no combination sets; Table 11 covers "
+                             f"{', '.join(low_level_scenarios())}")
         if self.study == "replay":
             if (self.instruction is None) == (self.style is None):
                 raise ValueError("a replay needs either an instruction (with a translator) or a style")
@@ -121,7 +123,7 @@ class StudyConfig:
         data["seeds"] = list(self.seeds)
         # flat copies for the report header
         data.update({"policy": self.run.policy, "max_steps": self.run.max_steps,
-                     "opponent": self.run.opponent if self.scenario == "grf-5v5" else None,
+                     "opponent": self.run.opponent if get_scenario(self.scenario).opponents else None,
                      "llm": [opts.get("llm") for opts in self.translator_options.values() if opts.get("llm")]})
         return data
 
@@ -129,12 +131,13 @@ class StudyConfig:
 def select_instructions(config: StudyConfig) -> list[Instruction]:
     """The study's instructions: its types, at most ``max_instructions`` per type (or tactic)."""
     types = config.types
-    if config.scenario == "grf-5v5":
+    tactics = bool(get_scenario(config.scenario).tactics)
+    if tactics:
         if types and set(types) != {ABSTRACT}:
             raise ValueError(f"5v5 instructions are all of type {ABSTRACT!r} (tactics); drop --types")
         types = None
     if config.held_out:
-        if config.scenario == "grf-5v5":
+        if tactics:
             raise ValueError("5v5 tactic instructions have no train/test split; drop --held-out")
         # The split is of the whole dataset (as TALAR was trained); the types are chosen from its test part.
         held_out = split(load_instructions(config.scenario, path=config.instructions_path)).test
@@ -237,13 +240,13 @@ def _replay(config: StudyConfig, folder: Path, results: Results) -> list[Path]:
         tags = {}
     caption = caption_text(config.instruction, spec.to_dict(style))
     results.config["replay_caption"] = caption
-    runner = EpisodeRunner(config.run, render=config.scenario == "highway")
+    runner = EpisodeRunner(config.run, render=True, render_width=config.replay_width)
     files = []
     try:
         for number, seed in enumerate(config.seeds):
             job = EpisodeJob(index=number, scenario=config.scenario, study="replay", style=tuple(float(v) for v in style),
                              seed=int(seed), episode=0, env_seed=episode_seed(seed, "replay", 0), tags=tags)
-            recorder = ReplayRecorder(config.scenario, caption, width=config.replay_width, every=config.replay_every)
+            recorder = ReplayRecorder(caption, every=config.replay_every)
             results.episodes.append(runner.run(job, hook=recorder))
             files.append(write_video(recorder.frames, folder / "replays" / f"seed{seed}.{config.replay_format}",
                                      fps=10.0 / config.replay_every))

@@ -27,7 +27,7 @@ from envs.styles import StyleGenerator, StyleKind, StyleSpec, get_spec
 from lcmsp.evaluation.episodes import EpisodeJob, EpisodeRecord, episode_seed
 from lcmsp.evaluation.metrics import flat_metrics, indicator, succeeded
 from lcmsp.evaluation.stats import over_seeds
-from lcmsp.instructions import COMBINATION_SETS, Instruction
+from lcmsp.instructions import Instruction, combination_sets
 
 INDICATORS, COMBINATIONS, EXTREMES, SWEEP = "indicators", "combinations", "extremes", "sweep"
 FLOAT_SETTINGS = (0.0, 0.5, 1.0)
@@ -172,7 +172,7 @@ def combination_rows(records: Iterable[EpisodeRecord]) -> list[dict[str, Any]]:
     rows = []
     for (scenario, set_name), by_seed in by_set.items():
         mean, std, n_seeds = over_seeds(by_seed)
-        meta = COMBINATION_SETS.get(scenario, {}).get(set_name, ())
+        meta = combination_sets(scenario).get(set_name, ())
         rows.append({"scenario": scenario, "set": set_name, "meta_behaviours": ", ".join(meta),
                      "targets": len(labels[(scenario, set_name)]), "episodes": sum(len(v) for v in by_seed.values()),
                      "seeds": n_seeds, "success_mean": mean, "success_std": std})

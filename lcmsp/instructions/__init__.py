@@ -32,6 +32,7 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
+from envs.scenarios import TACTICS, get_scenario, scenario_names
 from envs.styles import StyleKind, get_spec
 
 NORMAL, LONG, SHORT, UNSEEN, INFERENCE = "normal", "long", "short", "unseen", "inference"
@@ -40,29 +41,17 @@ ABSTRACT = "abstract"
 TRAINABLE_TYPES: tuple[str, ...] = (NORMAL, LONG, SHORT, INFERENCE)
 """Types split 80/20 between training and test (paper appendix D.3); unseen is test only."""
 
-TACTICS: tuple[str, ...] = (
-    "positive_attack", "all_out_attack", "balanced_play", "counter_attack", "park_the_bus", "tiki_taka",
-)
 
-# Table 8: each combination set and the meta-behaviours (degree-table keys:
-# Float parameter names and option-group names) its targets may set.
-COMBINATION_SETS: dict[str, dict[str, tuple[str, ...]]] = {
-    "highway": {
-        "set-1": ("speed", "change_lane"),
-        "set-2": ("speed", "lane_preference"),
-        "set-3": ("ttc", "lane_preference"),
-    },
-    "grf-single-player": {
-        "navigate": ("area_x", "area_y", "move_type"),
-        "shot": ("shot_type", "move_type"),
-    },
-    "grf-two-player": {
-        "ball-control": ("formation_type", "pass", "hold_ball"),
-        "shot": ("shot_type", "move_type"),
-    },
-}
-LOW_LEVEL_SCENARIOS: tuple[str, ...] = tuple(COMBINATION_SETS)
-SCENARIOS: tuple[str, ...] = (*LOW_LEVEL_SCENARIOS, "grf-5v5")
+def combination_sets(scenario: str) -> Mapping[str, tuple[str, ...]]:
+    """Table 8: each combination set of a scenario and the meta-behaviours (degree-table keys: Float
+    parameter names and option-group names) its targets may set; empty for a tactics scenario (5v5)."""
+    return get_scenario(scenario).combination_sets
+
+
+def low_level_scenarios() -> tuple[str, ...]:
+    """The scenarios whose instructions name targets in combination sets (not tactics)."""
+    return scenario_names(lambda s: bool(s.combination_sets))
+
 
 _DATA_DIR = Path(__file__).resolve().parent / "data"
 
@@ -122,8 +111,7 @@ def normalise_text(text: str) -> str:
 
 def data_path(scenario: str) -> Path:
     """The shipped JSONL file of a scenario."""
-    if scenario not in SCENARIOS:
-        raise ValueError(f"unknown scenario {scenario!r}; choose one of {', '.join(SCENARIOS)}")
+    get_scenario(scenario)  # an unknown name raises, naming the known ones
     return _DATA_DIR / f"{scenario}.jsonl"
 
 
@@ -140,8 +128,8 @@ def validate_target(scenario: str, set_name: str, target: Mapping[str, float]) -
     option group.
     """
     spec = get_spec(scenario)
-    sets = COMBINATION_SETS.get(scenario)
-    if sets is None:
+    sets = combination_sets(scenario)
+    if not sets:
         raise ValueError(f"scenario {scenario!r} has no combination sets (its instructions are tactics)")
     if set_name not in sets:
         raise ValueError(f"unknown combination set {set_name!r} for {scenario}; choose one of {', '.join(sets)}")
@@ -185,12 +173,13 @@ def _parse_record(scenario: str, raw: object, where: str) -> Instruction:
     if not isinstance(text, str) or not text.strip():
         raise ValueError(f"{where}: text must be a non-empty string")
     kind = raw["type"]
-    if scenario == "grf-5v5":
+    tactics = get_scenario(scenario).tactics
+    if tactics:
         if kind != ABSTRACT:
             raise ValueError(f"{where}: 5v5 instructions have type {ABSTRACT!r}, got {kind!r}")
         tactic = raw.get("tactic")
-        if tactic not in TACTICS:
-            raise ValueError(f"{where}: tactic {tactic!r} is not one of {', '.join(TACTICS)}")
+        if tactic not in tactics:
+            raise ValueError(f"{where}: tactic {tactic!r} is not one of {', '.join(tactics)}")
         return Instruction(str(raw["id"]), scenario, text.strip(), kind, str(raw["set"]), {}, tactic)
     if kind not in TYPES:
         raise ValueError(f"{where}: type {kind!r} is not one of {', '.join(TYPES)}")
@@ -298,7 +287,7 @@ def split(
 
 
 __all__ = [
-    "ABSTRACT", "COMBINATION_SETS", "INFERENCE", "Instruction", "InstructionSplit", "LONG", "LOW_LEVEL_SCENARIOS",
-    "NORMAL", "SCENARIOS", "SHORT", "TACTICS", "TRAINABLE_TYPES", "TYPES", "UNSEEN", "check_dataset", "data_path",
-    "load_instructions", "normalise_text", "split", "validate_target", "write_instructions",
+    "ABSTRACT", "INFERENCE", "Instruction", "InstructionSplit", "LONG", "NORMAL", "SHORT", "TACTICS", "TRAINABLE_TYPES",
+    "TYPES", "UNSEEN", "check_dataset", "combination_sets", "data_path", "low_level_scenarios", "load_instructions",
+    "normalise_text", "split", "validate_target", "write_instructions",
 ]

@@ -26,10 +26,11 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
+from envs.scenarios import get_scenario
 from envs.styles import StyleKind, get_spec
 from lcmsp.instructions import (
-    ABSTRACT, COMBINATION_SETS, INFERENCE, LONG, NORMAL, SHORT, TACTICS, TYPES, UNSEEN, Instruction,
-    normalise_text, validate_target,
+    ABSTRACT, INFERENCE, LONG, NORMAL, SHORT, TYPES, UNSEEN, Instruction, combination_sets, normalise_text,
+    validate_target,
 )
 from lcmsp.llm.base import LLMClient, LLMError
 
@@ -107,7 +108,7 @@ def enumerate_targets(scenario: str, set_name: str) -> list[dict[str, float]]:
     """
     spec = get_spec(scenario)
     try:
-        keys = COMBINATION_SETS[scenario][set_name]
+        keys = combination_sets(scenario)[set_name]
     except KeyError:
         raise ValueError(f"no combination set {set_name!r} for scenario {scenario!r}") from None
     groups = {g.name: g for g in spec.groups}
@@ -182,7 +183,7 @@ class InstructionGenerator:
     def prompt(self, kind: str, set_name: str, target: Mapping[str, float], form: str | None = None) -> list[dict]:
         """The chat messages asking for ``per_target`` instructions of one type and target."""
         form = form or (NORMAL if kind == UNSEEN else kind)
-        subject = "a car on a multi-lane highway" if self.scenario == "highway" else "players in a football match"
+        subject = get_scenario(self.scenario).subject
         lines = [
             f"You write natural-language commands for {subject}. Each command asks for a behaviour.",
             f"Write {self.config.per_target} different commands for the behaviour below, one per line, "
@@ -280,10 +281,11 @@ class InstructionGenerator:
 
     def generate_tactic(self, tactic: str) -> GenerationReport:
         """New 5v5 instructions for one tactic."""
-        if self.scenario != "grf-5v5":
-            raise ValueError(f"tactics belong to grf-5v5, not {self.scenario!r}")
-        if tactic not in TACTICS:
-            raise ValueError(f"unknown tactic {tactic!r}; choose one of {', '.join(TACTICS)}")
+        tactics = get_scenario(self.scenario).tactics
+        if not tactics:
+            raise ValueError(f"{self.scenario} has no tactics; its instructions name targets")
+        if tactic not in tactics:
+            raise ValueError(f"unknown tactic {tactic!r}; choose one of {', '.join(tactics)}")
 
         def make(text: str) -> Instruction:
             return Instruction(self._next_id(tactic), self.scenario, text, ABSTRACT, "tactics", {}, tactic)

@@ -10,7 +10,7 @@ from envs.highway import HighwayStyleEnv
 from marl.checkpoint import network_meta
 from marl.config import NetworkConfig
 from marl.networks import StyleActorCritic
-from marl.rollout import SELF, EnvGroup, episode_seed
+from marl.envgroup import SELF, EnvGroup, episode_seed
 
 GAMMA = 0.9
 STEPS = 5  # duration_s 0.5 at 10 Hz: the episode is cut after 5 steps

@@ -1,0 +1,190 @@
+"""Collecting experience: the workers' chunks gathered into batches for PPO.
+
+A :class:`Collector` starts ``num_workers`` workers (:mod:`marl.workers`, or
+Ray actors with ``backend="ray"``), each holding an
+:class:`~marl.envgroup.EnvGroup` of ``envs_per_worker`` envs, and asks each for
+a chunk of ``trajectory_length`` steps per update.
+
+A worker that dies, or takes more than ``step_timeout_s`` per step of a chunk, is replaced by
+a new process with fresh episodes; its chunk is dropped, with a warning, and
+training goes on.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+from typing import Callable, Mapping
+
+import numpy as np
+import torch
+
+from marl.adapters import EpisodeSummary
+from marl.envgroup import SELF, ChunkPart
+from marl.networks import StyleActorCritic
+from marl.ppo import Batch
+from marl.workers import LocalWorker, ProcessWorker, WorkerFailure
+
+
+@dataclass
+class Chunk:
+    """One chunk of transitions of the learner's slots, flattened, plus the episodes that ended in it."""
+
+    batch: Batch
+    episodes: list[tuple[str, EpisodeSummary]] = field(default_factory=list)  # (opponent name, summary)
+    agent_steps: int = 0
+    dropped: int = 0
+
+
+
+class Collector:
+    """Runs the workers and gathers their chunk parts into chunks for PPO."""
+
+    def __init__(self, scenario: str, num_workers: int, envs_per_worker: int, seed: int,
+                 env_kwargs: dict | None = None, step_timeout_s: float = 2.0,
+                 backend: str = "local", ray_address: str = "") -> None:
+        if backend not in ("local", "ray"):
+            raise ValueError(f"rollout backend must be 'local' or 'ray', got {backend!r}")
+        if backend == "ray":
+            from marl.ray_backend import ensure_ray
+
+            ensure_ray(ray_address or None)
+        self.backend = backend
+        self.scenario = scenario
+        self.seed = seed
+        self.env_kwargs = dict(env_kwargs or {})
+        self.step_timeout_s = step_timeout_s
+        self.envs_per_worker = envs_per_worker
+        self._local = num_workers == 0 and backend == "local"
+        self._n_workers = max(num_workers, 1)
+        self.num_envs = self._n_workers * envs_per_worker
+        self.workers = [self._spawn(w) for w in range(self._n_workers)]
+        shape = self.workers[0].request("describe", timeout=60.0)
+        self.n_slots, self.obs_dim, self.style_dim = shape["n_slots"], shape["obs_dim"], shape["style_dim"]
+        self.n_actions, self.n_ids, self.state_dim = shape["n_actions"], shape["n_ids"], shape["state_dim"]
+        self.slot_ids, self.slot_team = np.asarray(shape["slot_ids"]), np.asarray(shape["slot_team"])
+        self.term_names = tuple(shape["term_names"])
+        self.env_version = int(self.env_kwargs.get("env_version", 0))
+        self.boundary = 0
+        self._restarts = 0
+        self._sent_version = [-1] * self._n_workers
+        self._sent_snapshots: list[set[str]] = [set() for _ in range(self._n_workers)]
+        self.opponents: list[str] = [SELF] * self.num_envs  # who plays team_1 in each env's current episode
+        self.pending: list[str] = [SELF] * self.num_envs  # ... and in its next one
+
+    def _spawn(self, worker: int):
+        args = (self.scenario, self.envs_per_worker, self.env_kwargs, self.seed, worker * self.envs_per_worker)
+        if self._local:
+            return LocalWorker(*args)
+        if self.backend == "ray":
+            from marl.ray_backend import RayWorker
+
+            return RayWorker(*args)
+        return ProcessWorker(*args)
+
+    def _envs_of(self, worker: int) -> range:
+        return range(worker * self.envs_per_worker, (worker + 1) * self.envs_per_worker)
+
+    def start(self, boundary: int, opponents: list[str], pending: list[str]) -> None:
+        """Start fresh episodes in every env (at a checkpoint boundary)."""
+        self.boundary = boundary
+        self.opponents, self.pending = list(opponents), list(pending)
+        for worker in range(self._n_workers):
+            self._start_worker(worker)
+
+    def _start_worker(self, worker: int) -> None:
+        envs = self._envs_of(worker)
+        self.workers[worker].request("start", self.boundary, self._restarts, [self.opponents[e] for e in envs],
+                                     [self.pending[e] for e in envs], timeout=60.0)
+
+    def _restart(self, worker: int, error: Exception) -> None:
+        warnings.warn(f"rollout worker {worker} failed ({error}); restarting it and dropping its partial trajectories",
+                      RuntimeWarning, stacklevel=3)
+        self._restarts += 1
+        if hasattr(self.workers[worker], "restart"):  # Ray restarts its own actors
+            self.workers[worker].restart()
+        else:
+            try:
+                self.workers[worker].close()
+            except Exception:  # it is already broken; a new one replaces it
+                pass
+            self.workers[worker] = self._spawn(worker)
+        self._sent_version[worker] = -1
+        self._sent_snapshots[worker] = set()
+        self._start_worker(worker)
+
+    def collect(self, net: StyleActorCritic, length: int, gamma: float, lam: float, sample_seed: int,
+                snapshots: Mapping[str, dict], next_opponent: Callable[[], str], version: int = 0,
+                style_weights: dict[str, float] | None = None) -> Chunk:
+        """``length`` steps of every env, acted by ``net``; its weights are resent when ``version`` changes.
+
+        ``snapshots`` are the past opponents by name; ``next_opponent()`` draws the
+        opponent of a new episode (the first two new episodes of each env in the chunk
+        draw from it; 5v5 episodes last 3,000 steps, so later ones do not occur).
+        """
+        from marl.checkpoint import network_meta
+
+        meta = network_meta(net, self.scenario, net.config, self.state_dim, self.env_version)
+        upcoming = [[next_opponent() for _ in range(2)] for _ in range(self.num_envs)]
+        weights = net.state_dict()
+        failed: dict[int, Exception] = {}
+        for worker in range(self._n_workers):
+            envs = list(self._envs_of(worker))
+            needed = {name for e in envs for name in (self.opponents[e], self.pending[e], *upcoming[e])}
+            needed &= set(snapshots)
+            opponents = {name: None if name in self._sent_snapshots[worker] else snapshots[name] for name in needed}
+            send_weights = weights if self._sent_version[worker] != version else None
+            seed = int(np.random.SeedSequence([sample_seed, worker]).generate_state(1)[0])
+            try:
+                self.workers[worker].send("collect", meta, version, send_weights, opponents, length, gamma, lam,
+                                          seed, [upcoming[e] for e in envs], style_weights)
+            except WorkerFailure as error:
+                failed[worker] = error
+                continue
+            self._sent_snapshots[worker] = needed
+        parts: list[ChunkPart] = []
+        for worker in range(self._n_workers):
+            if worker in failed:
+                continue
+            try:
+                part = self.workers[worker].receive(self.step_timeout_s * length)
+            except WorkerFailure as error:
+                failed[worker] = error
+                continue
+            self._sent_version[worker] = version
+            for offset, env in enumerate(self._envs_of(worker)):
+                self.opponents[env], self.pending[env] = part.opponents[offset], part.pending[offset]
+            parts.append(part)
+        for worker, error in failed.items():
+            evicted = self._evicted(snapshots)
+            for env in self._envs_of(worker):  # a new worker can only be given opponents still in the pool
+                if self.opponents[env] in evicted:
+                    self.opponents[env] = SELF
+                if self.pending[env] in evicted:
+                    self.pending[env] = SELF
+            self._restart(worker, error)
+        chunk = Chunk(batch=_batch_of([p.arrays for p in parts]), dropped=len(failed) * self.envs_per_worker)
+        chunk.episodes = [episode for part in parts for episode in part.episodes]
+        chunk.agent_steps = len(chunk.batch)
+        return chunk
+
+    def _evicted(self, snapshots: Mapping[str, dict]) -> set[str]:
+        return {name for name in self.opponents + self.pending
+                if name != SELF and not name.startswith("builtin") and name not in snapshots}
+
+    def close(self) -> None:
+        for worker in self.workers:
+            worker.close()
+
+
+def _batch_of(parts: list[dict]) -> Batch:
+    """One batch of the workers' flat arrays (an empty one when no worker answered)."""
+    names = ("obs", "style", "mask", "agent_ids", "actions", "old_log_probs", "old_values", "advantages", "returns",
+             "state")
+    values = {}
+    for name in names:
+        if not parts or parts[0][name] is None:
+            values[name] = None if name == "state" else torch.zeros(0)
+        else:
+            values[name] = torch.as_tensor(np.concatenate([p[name] for p in parts]))
+    return Batch(**values)
