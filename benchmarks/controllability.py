@@ -18,6 +18,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from envs.scenarios import scenario_names  # noqa: E402
 from lcmsp.evaluation import controllability  # noqa: E402
 from lcmsp.evaluation.report import load_results  # noqa: E402
 
@@ -39,7 +40,7 @@ def run_study(args: argparse.Namespace) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description="controllability score of a multi-style policy")
-    parser.add_argument("--scenario", help="highway, grf-single-player, grf-two-player or grf-5v5")
+    parser.add_argument("--scenario", required=True, choices=scenario_names())
     parser.add_argument("--policy", default="random", help="a checkpoint folder or file, or random")
     parser.add_argument("--episodes", type=int, default=4, help="episodes per setting and seed")
     parser.add_argument("--seeds", type=lambda t: [int(s) for s in t.split(",") if s], default=[0, 1])

@@ -97,9 +97,9 @@ class Scenario:
     """Table 10's criteria; None when the scenario has none (5v5 is judged by in-game metrics)."""
     precondition: Callable[[Mapping[str, Any]], bool] | None = None
     """What every successful episode also needs (highway: no collision)."""
-    adapter_factory: Callable[..., Any] | None = None
-    """``factory(scenario, version, **kwargs)``: the learner's array view (default ``marl.adapters.FootballAdapter``,
-    which takes any env built like the football ones)."""
+    adapter: str = "teams"
+    """How the learner sees the env as arrays (``marl.adapters.ADAPTERS``): ``teams`` (an env built like the
+    football ones, one slot per agent of its teams) or ``one_agent`` (an env like highway's)."""
     description: str = ""
     """A paragraph on the scenario, for translators' prompts."""
     subject: str = ""
@@ -133,22 +133,9 @@ class Scenario:
                              f"{', '.join(f'v{v}' for v in self.versions)}")
         return int(version)
 
-    @property
-    def latest_version(self) -> int:
-        return max(self.versions)
-
     def make_env(self, version: int = 0, **kwargs: Any):
         """The scenario's ``ParallelEnv`` of ``version``; ``kwargs`` go to the env (``render_mode``, ``opponent``...)."""
         return self.env_factory(self.check_version(version), **kwargs)
-
-    def make_adapter(self, version: int = 0, **kwargs: Any):
-        """The learner's fixed-size array view of the env (``marl.adapters``)."""
-        self.check_version(version)
-        if self.adapter_factory is not None:
-            return self.adapter_factory(self, version, **kwargs)
-        from marl.adapters import FootballAdapter
-
-        return FootballAdapter(self, version, **kwargs)
 
     def env_kwargs(self, *, opponent: str | None = None, opponent_difficulty: float | None = None,
                    render: bool = False, render_width: int | None = None) -> dict[str, Any]:
@@ -286,12 +273,6 @@ def _highway_env(version: int, **kwargs: Any):
     return HighwayParallelEnv(env_class(**kwargs))
 
 
-def _highway_adapter(scenario: "Scenario", version: int, **kwargs: Any):
-    from marl.adapters import HighwayAdapter
-
-    return HighwayAdapter(scenario, version, **kwargs)
-
-
 def _highway_stats(env: Any, team: str) -> dict:
     return env.team_stats(team).as_dict()
 
@@ -395,7 +376,7 @@ HIGHWAY_SCENARIO = register_scenario(Scenario(
         "lane_middle": Indicator("share_middle", "in middle lanes ratio", "%", _PERCENT, needed=0.25),
         "lane_right": Indicator("share_right", "in right lane ratio", "%", _PERCENT, needed=0.25),
     },
-    adapter_factory=_highway_adapter, stats_reader=_highway_stats, mark_reader=_highway_mark, since_reader=_highway_since,
+    adapter="one_agent", stats_reader=_highway_stats, mark_reader=_highway_mark, since_reader=_highway_since,
     metrics_reader=_highway_metrics, criteria=_highway_criteria, precondition=_no_crash,
     description=(
         "The policy drives one car on a straight four-lane motorway, all lanes in the same direction, "

@@ -3,8 +3,8 @@
 :class:`InstructionController` holds the current style of each target and
 hands a new style to the environment through an *applier*, a callable
 ``apply(target, style)``, so it knows nothing of env internals.
-:func:`football_applier` and :func:`highway_applier` adapt the two envs'
-``set_style`` methods.
+:func:`env_applier` adapts the ``set_style(target, style)`` of every scenario's
+``ParallelEnv``, :func:`highway_applier` the gymnasium highway env's ``set_style(style)``.
 
 Instructions arrive three ways:
 
@@ -48,28 +48,20 @@ class _HighwayEnv(Protocol):
     def set_style(self, style: np.ndarray) -> None: ...
 
 
-def football_applier(env: _FootballEnv) -> StyleApplier:
-    """An applier for the football envs: ``env.set_style(target, style)``; a target is required."""
+def env_applier(env: _FootballEnv) -> StyleApplier:
+    """An applier for any scenario's ``ParallelEnv`` (``envs.scenarios``): ``env.set_style(target, style)``;
+    a target (a team or agent name) is required."""
 
     def apply(target: str | None, style: np.ndarray) -> None:
         if target is None:
-            raise ValueError("football styles need a target (a team or agent name); give default_target")
-        env.set_style(target, style)
-
-    return apply
-
-
-def env_applier(env: _FootballEnv) -> StyleApplier:
-    """An applier for any scenario's ``ParallelEnv`` (``envs.scenarios``): ``env.set_style(target, style)``."""
-
-    def apply(target: str | None, style: np.ndarray) -> None:
+            raise ValueError("styles need a target (a team or agent name, 'ego' on highway); give default_target")
         env.set_style(target, style)
 
     return apply
 
 
 def highway_applier(env: _HighwayEnv) -> StyleApplier:
-    """An applier for highway: ``env.set_style(style)``; there is one car, so no target."""
+    """An applier for the gymnasium highway env: ``env.set_style(style)``; there is one car, so no target."""
 
     def apply(target: str | None, style: np.ndarray) -> None:
         if target is not None:

@@ -129,6 +129,10 @@ def style_to_degrees(spec: StyleSpec, style: np.ndarray) -> dict[str, int]:
 TranslatorFactory = Callable[..., Translator]
 """``factory(**options)``: a translator built from the CLI's options (``scenario``, ``llm``, ...)."""
 
+ENTRY_POINTS = "lcmsp.translators"
+"""The entry-point group that installed packages name their translators in (``name = "module:factory"``).
+This project's ``pyproject.toml`` names DTP and TALAR there."""
+
 _TRANSLATORS: dict[str, TranslatorFactory] = {}
 
 
@@ -140,29 +144,23 @@ def register_translator(name: str, factory: TranslatorFactory, replace: bool = F
 
 
 def translator_names() -> tuple[str, ...]:
-    return tuple(_TRANSLATORS)
+    """The translators registered here and those installed packages name in :data:`ENTRY_POINTS`."""
+    return tuple(dict.fromkeys([*_TRANSLATORS, *(entry.name for entry in _entry_points())]))
 
 
 def make_translator(name: str, **options) -> Translator:
     """Build a translator by name; ``options`` are passed to its factory."""
-    try:
-        factory = _TRANSLATORS[name]
-    except KeyError:
-        raise ValueError(f"unknown translator {name!r}; choose one of {', '.join(_TRANSLATORS)}") from None
-    return factory(**options)
+    if name not in _TRANSLATORS:
+        for entry in _entry_points():
+            if entry.name == name:
+                register_translator(name, entry.load())
+                break
+        else:
+            raise ValueError(f"unknown translator {name!r}; choose one of {', '.join(translator_names())}")
+    return _TRANSLATORS[name](**options)
 
 
-def _dtp(**options) -> Translator:
-    from lcmsp.dtp.translator import DTPTranslator
+def _entry_points():
+    from importlib.metadata import entry_points
 
-    return DTPTranslator.from_options(**options)
-
-
-def _talar(**options) -> Translator:
-    from baselines.talar.translator import TalarTranslator
-
-    return TalarTranslator.from_options(**options)
-
-
-register_translator("dtp", _dtp)
-register_translator("talar", _talar)
+    return entry_points(group=ENTRY_POINTS)

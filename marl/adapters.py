@@ -219,6 +219,17 @@ class FootballAdapter:
             env.close()
 
 
+ADAPTERS = {"teams": FootballAdapter, "one_agent": HighwayAdapter}
+"""``Scenario.adapter`` -> the adapter class."""
+
+
 def make_adapter(scenario: Scenario | str, env_version: int = 0, **env_kwargs):
     """The adapter of a scenario (or its CLI name), on version ``env_version`` of its env."""
-    return get_scenario(scenario).make_adapter(env_version, **env_kwargs)
+    scenario = get_scenario(scenario)
+    scenario.check_version(env_version)
+    try:
+        adapter = ADAPTERS[scenario.adapter]
+    except KeyError:
+        raise ValueError(f"{scenario.name}: unknown adapter {scenario.adapter!r}; "
+                         f"choose one of {', '.join(ADAPTERS)}") from None
+    return adapter(scenario, env_version, **env_kwargs)

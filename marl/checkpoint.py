@@ -25,6 +25,7 @@ import torch
 from envs.styles import get_spec
 from marl.config import NetworkConfig
 from marl.networks import StyleActorCritic
+from marl.observations import observation_arrays
 
 CHECKPOINT = "checkpoint.pt"
 PREVIOUS_CHECKPOINT = "checkpoint.prev.pt"
@@ -148,8 +149,6 @@ class InferencePolicy:
     def act(self, observations: Mapping[str, Any], *, deterministic: bool = False) -> dict[str, int]:
         if not observations:
             return {}
-        from marl.policy import observation_arrays
-
         agents, obs, style, mask, ids = observation_arrays(observations, self._style_dim, self.net.n_actions)
         state = None
         if self.net.centralized:  # acting needs only the actor; the critic's input is left at zero

@@ -71,6 +71,9 @@ class StyleSamplingConfig:
     """Share of episodes with an evaluation-like style: Floats at 0, 0.5 or 1, one option of each group or none."""
     adaptive_share: float = 0.0
     """Share of episodes that target the setting whose own indicator lags most (from recent training episodes)."""
+    attack_start_share: float = 0.0
+    """Football curriculum: share of shot-style episodes that start with the ball in the attacking part of the
+    pitch (the env's ``attack_start_share``); lower it on resume to anneal to the paper's starts (0)."""
 
 
 @dataclass
@@ -180,6 +183,8 @@ class TrainConfig:
         if self.styles.adaptive_share > 0.0 and not scenario.has_criteria:
             raise ValueError(f"styles.adaptive_share needs success criteria, which {self.scenario} has none of "
                              "(paper D.1); use styles.eval_share")
+        if not 0.0 <= self.styles.attack_start_share <= 1.0:
+            raise ValueError(f"styles.attack_start_share must lie in [0, 1], got {self.styles.attack_start_share}")
         shares = (self.styles.eval_share, self.styles.adaptive_share)
         if min(shares) < 0.0 or sum(shares) > 1.0:
             raise ValueError(f"styles.eval_share and styles.adaptive_share must be >= 0 with a sum of at most 1, "

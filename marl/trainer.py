@@ -56,7 +56,8 @@ class UpdateLog:
 
 
 # Settings a resumed run may change: how far it goes and where it runs, not what it computes.
-RESUMABLE_CHANGES = ("updates", "log_every", "rollout.step_timeout_s", "rollout.backend", "rollout.ray_address")
+RESUMABLE_CHANGES = ("updates", "log_every", "rollout.step_timeout_s", "rollout.backend", "rollout.ray_address",
+                     "styles.attack_start_share")
 
 
 def _flat(config: TrainConfig) -> dict[str, object]:
@@ -110,6 +111,8 @@ class Trainer:
         worker_kwargs = {**self.env_kwargs, "env_version": config.env_version}
         if config.styles.eval_share > 0.0:
             worker_kwargs["style_eval_share"] = config.styles.eval_share
+        if config.styles.attack_start_share > 0.0:
+            worker_kwargs["attack_start_share"] = config.styles.attack_start_share
         self.lags = None
         if config.styles.adaptive_share > 0.0:
             worker_kwargs["style_adaptive_share"] = config.styles.adaptive_share

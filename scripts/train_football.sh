@@ -6,7 +6,9 @@
 # Adam beta1 0.9, 4 epochs, learning rate 3e-4, batch 4,096 agent transitions.
 # The small scenarios train on their v1 envs (docs/football.md) with gamma 0.995 (the v1 shaping
 # terms' discount; the paper uses 0.999), entropy 0.02 (the paper's) annealed to 0.01 over 300
-# updates, the per-term critic and half of the episodes on evaluation-like styles (docs/training.md).
+# updates, the per-term critic, half of the episodes on evaluation-like styles and, for the shot styles,
+# half of their episodes starting in the attacking part of the pitch (ATTACK_START, a curriculum: lower it
+# on --resume to anneal to the paper's starts; docs/training.md).
 # ENV_VERSION=0 gives the recipe of the v0 policies (gamma 0.99, entropy 0.01, scalar critic).
 # 5v5 trains on v0 in self-play against a snapshot pool and the built-in AI (TrainConfig.selfplay).
 set -euo pipefail
@@ -22,7 +24,7 @@ if [ "$VERSION" = 0 ]; then
   RECIPE=(--ppo.gamma 0.99 --ppo.entropy_coef 0.01)
 else
   RECIPE=(--ppo.gamma 0.995 --ppo.entropy_coef 0.02 --ppo.entropy_coef_final 0.01 --ppo.entropy_anneal_updates 300
-          --critic.per_term true --styles.eval_share 0.5)
+          --critic.per_term true --styles.eval_share 0.5 --styles.attack_start_share "${ATTACK_START:-0.5}")
 fi
 exec .venv/bin/lcmsp train --scenario "$SCENARIO" --env_version "$VERSION" --run-dir "$RUN_DIR" --seed "${SEED:-0}" \
   --updates "${UPDATES:-400}" --checkpoint_every 5 --rollout.num_workers "${WORKERS:-2}" \

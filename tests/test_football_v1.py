@@ -134,3 +134,27 @@ def test_trainer_trains_a_v1_football_scenario_for_one_update(tmp_path):
     finally:
         trainer.close()
     assert np.isfinite(trainer.history[-1].loss.value_loss)
+
+
+def test_the_attack_start_curriculum_moves_only_shot_style_starts_into_the_attacking_part():
+    from envs.football import grf_single_player_v1
+
+    shot = GRF_SINGLE_PLAYER.to_vector({"shot_goal_area": 1.0}, fill_neutral=True)
+    navigate = GRF_SINGLE_PLAYER.to_vector({"area_y_left": 1.0}, fill_neutral=True)
+    env = grf_single_player_v1.parallel_env(attack_start_share=1.0)
+    plain = grf_single_player_v1.parallel_env()
+    try:
+        balls = {}
+        for name, style, target in (("shot", shot, env), ("navigate", navigate, env), ("paper", shot, plain)):
+            xs = []
+            for seed in range(12):
+                target.reset(seed=seed, options={"styles": {"team_0": style}})
+                xs.append(float(target.raw_observation()["ball"][0]))
+            balls[name] = np.array(xs)
+        assert balls["shot"].min() >= 0.4 - 1e-3 and balls["shot"].max() <= 0.8 + 1e-3
+        assert balls["navigate"].min() < 0.4 and balls["paper"].min() < 0.4  # the paper's starts elsewhere
+    finally:
+        env.close()
+        plain.close()
+    with pytest.raises(ValueError, match="attack_start_share must lie in"):
+        grf_single_player_v1.parallel_env(attack_start_share=1.5)

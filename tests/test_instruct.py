@@ -16,7 +16,7 @@ from lcmsp.instruct import (
     InstructionController,
     LineReader,
     ScriptEntry,
-    football_applier,
+    env_applier,
     highway_applier,
     load_script,
     parse_live_line,
@@ -190,7 +190,7 @@ def test_live_input_is_translated_in_the_background(translator, answering, highw
 
 def test_football_targets(football_translator, football_env) -> None:
     env = football_env
-    controller = InstructionController(football_translator, "grf-5v5", football_applier(env), default_target="team_0")
+    controller = InstructionController(football_translator, "grf-5v5", env_applier(env), default_target="team_0")
     controller.instruct("Attack!")
     controller.instruct("Park the bus.", target="team_1")
     formation = FIVE.index("formation")
@@ -203,7 +203,7 @@ def test_football_targets(football_translator, football_env) -> None:
 
 def test_appliers_check_targets(football_env, highway_env) -> None:
     with pytest.raises(ValueError, match="need a target"):
-        football_applier(football_env)(None, FIVE.neutral())
+        env_applier(football_env)(None, FIVE.neutral())
     with pytest.raises(ValueError, match="single car"):
         highway_applier(highway_env)("left", HIGHWAY.neutral())
 

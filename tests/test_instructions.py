@@ -23,7 +23,7 @@ from lcmsp.llm.spec import make_client
 from lcmsp.translator import Translation
 
 
-@pytest.mark.parametrize("scenario")
+@pytest.mark.parametrize("scenario", low_level_scenarios())
 def test_each_type_has_at_least_30_labelled_instructions(scenario):
     records = load_instructions(scenario)
     counts = Counter(r.type for r in records)
@@ -38,7 +38,7 @@ def test_each_type_has_at_least_30_labelled_instructions(scenario):
     assert {r.set for r in records} == set(combination_sets(scenario))
 
 
-@pytest.mark.parametrize("scenario")
+@pytest.mark.parametrize("scenario", low_level_scenarios())
 def test_unseen_targets_are_held_out_and_types_differ_in_length(scenario):
     records = load_instructions(scenario)
     unseen = {r.target_key for r in records if r.type == UNSEEN}
@@ -208,7 +208,7 @@ def corpus():
     return {scenario: load_instructions(scenario) for scenario in low_level_scenarios()}
 
 
-@pytest.mark.parametrize("scenario")
+@pytest.mark.parametrize("scenario", low_level_scenarios())
 def test_corpus_covers_every_target_at_the_paper_scale(corpus, scenario):
     records = corpus[scenario]
     assert len(records) >= PAPER_SIZES[scenario]
@@ -225,7 +225,7 @@ def test_corpus_covers_every_target_at_the_paper_scale(corpus, scenario):
             assert all(counts[kind] >= 10 for kind in SEEN_TYPES), (key, counts)
 
 
-@pytest.mark.parametrize("scenario")
+@pytest.mark.parametrize("scenario", low_level_scenarios())
 def test_labels_set_only_meta_behaviours_of_their_set(corpus, scenario):
     spec = get_spec(scenario)
     for record in corpus[scenario]:
@@ -234,7 +234,7 @@ def test_labels_set_only_meta_behaviours_of_their_set(corpus, scenario):
         assert behaviours <= set(combination_sets(scenario)[record.set]), record.id
 
 
-@pytest.mark.parametrize("scenario")
+@pytest.mark.parametrize("scenario", low_level_scenarios())
 def test_no_two_instructions_differ_only_in_case_punctuation_or_spacing(corpus, scenario):
     # Stricter than the loader's normalisation: apostrophes and hyphens vanish too ("don't" == "dont").
     squash = [re.sub(r"[^a-z0-9]+", "", r.text.lower()) for r in corpus[scenario]]
@@ -242,14 +242,14 @@ def test_no_two_instructions_differ_only_in_case_punctuation_or_spacing(corpus, 
     assert repeated == []
 
 
-@pytest.mark.parametrize("scenario")
+@pytest.mark.parametrize("scenario", low_level_scenarios())
 def test_types_keep_their_lengths(corpus, scenario):
     for record in corpus[scenario]:
         low, high = WORDS[record.type]
         assert low <= len(record.text.split()) <= high, (record.id, record.text)
 
 
-@pytest.mark.parametrize("scenario")
+@pytest.mark.parametrize("scenario", low_level_scenarios())
 def test_corpus_reads_like_users_write(corpus, scenario):
     records = corpus[scenario]
     shorts = [r.text for r in records if r.type == "short"]
@@ -262,7 +262,7 @@ def test_corpus_reads_like_users_write(corpus, scenario):
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-@pytest.mark.parametrize("scenario")
+@pytest.mark.parametrize("scenario", low_level_scenarios())
 def test_no_unseen_style_reaches_talars_training_part(corpus, scenario, seed):
     records = corpus[scenario]
     unseen = {r.target_key for r in records if r.type == UNSEEN}

@@ -148,7 +148,7 @@ def test_bad_input_gets_a_clear_error_or_a_reported_truncation(highway_run, enco
     get_spec("highway").validate(short.style)
 
 
-@pytest.mark.parametrize("scenario")
+@pytest.mark.parametrize("scenario", low_level_scenarios())
 def test_shipped_model_translates_offline_above_chance(scenario):
     assert default_model_path(scenario).stat().st_size < 5_000_000  # adapters and heads, not an encoder copy
     translator = make_translator("talar", scenario=scenario)
@@ -213,7 +213,7 @@ def test_finetuned_model_file_loads_over_the_packaged_encoder(tiny_finetune, tmp
         TalarTranslator(loaded, SentenceEncoder(EncoderConfig(pooling=result.model.encoder["pooling"])))
 
 
-@pytest.mark.parametrize("scenario")
+@pytest.mark.parametrize("scenario", low_level_scenarios())
 def test_shipped_model_translates_the_demo_defaults_to_their_labels(scenario):
     translator = make_translator("talar", scenario=scenario)
     records = {r.id: r for r in load_instructions(scenario)}

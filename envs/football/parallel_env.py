@@ -67,6 +67,7 @@ class FootballStyleEnv(ParallelEnv):
         invalid_action: str = "raise",
         render_mode: str | None = None,
         render_width: int = 640,
+        attack_start_share: float = 0.0,
     ) -> None:
         """
         Args:
@@ -79,10 +80,14 @@ class FootballStyleEnv(ParallelEnv):
                 ``infos[agent]["replaced_action"]``).
             render_mode: ``None`` or ``"rgb_array"`` (one step is 100 ms of game time: 10 frames per second).
             render_width: the drawn frame's width in pixels (its height follows the pitch's proportions).
+            attack_start_share: a training curriculum (0, the paper's starts, by default): the share of
+                episodes whose team_0 style asks for a shot type that start with the ball in the
+                attacking part of the pitch (``envs.football.scenarios.ATTACK_BALL_X``), where a
+                weak policy can find the goal. Only for scenarios with random layouts.
         """
         self._init_kwargs = {"opponent": opponent, "opponent_difficulty": opponent_difficulty,
                              "invalid_action": invalid_action, "render_mode": render_mode,
-                             "render_width": render_width}
+                             "render_width": render_width, "attack_start_share": attack_start_share}
         opponent = opponent or ("agents" if scenario.both_teams_can_be_agents else "builtin_ai")
         if opponent not in OPPONENTS:
             raise ValueError(f"opponent must be one of {OPPONENTS}, got {opponent!r}")
@@ -100,6 +105,11 @@ class FootballStyleEnv(ParallelEnv):
         self._render_layout = PitchLayout(width=int(render_width))
         self._renderer: FootballRenderer | None = None
         self._invalid_action = invalid_action
+        if not 0.0 <= attack_start_share <= 1.0:
+            raise ValueError(f"attack_start_share must lie in [0, 1], got {attack_start_share}")
+        if attack_start_share > 0.0 and not scenario.random_layout:
+            raise ValueError(f"{scenario.name} starts from a fixed layout; attack_start_share needs random layouts")
+        self._attack_start_share = float(attack_start_share)
         self._plan = episode_plan(scenario)
         self._difficulty = self._check_difficulty(opponent_difficulty)
 
@@ -182,6 +192,11 @@ class FootballStyleEnv(ParallelEnv):
         self._styles[rows] = vector
         self._weights[rows] = self.rewards.weights(self._styles[rows])
 
+    def _asks_for_a_shot(self) -> bool:
+        shots = [group for group in self.spec.groups if group.name == "shot_type"]
+        style = self._styles[self._team_slice[0]][0]
+        return any(style[self.spec.index(option)] >= 0.5 for group in shots for option in group.options)
+
     def style(self, agent: str) -> np.ndarray:
         self._check_agent(agent)
         return self._styles[self.possible_agents.index(agent)].copy()
@@ -205,12 +220,15 @@ class FootballStyleEnv(ParallelEnv):
         self._team_side = [0, 1]
         if self.scenario.random_sides and self._rng.random() < 0.5:
             self._team_side = [1, 0]
+        # Styles first: the curriculum reads team_0's (the style generator has its own random stream).
+        self._apply_style_options(options)
         if self.scenario.random_layout:
-            self._plan.layout = random_layout(self.scenario, self._rng)
+            attack = (self._attack_start_share > 0.0 and self._asks_for_a_shot()
+                      and self._rng.random() < self._attack_start_share)
+            self._plan.layout = random_layout(self.scenario, self._rng, attack=attack)
         if options and "opponent_difficulty" in options:
             self._difficulty = self._check_difficulty(options["opponent_difficulty"])
         self._plan.difficulty = self._difficulty
-        self._apply_style_options(options)
 
         raw = self._engine.reset(engine_seed)
         self.agents = list(self.possible_agents)

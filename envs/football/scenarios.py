@@ -24,7 +24,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from envs.football import pitch
 from envs.football.engine import register_scenario
 from envs.football.rewards import TERMS_5V5, TERMS_SINGLE_PLAYER, TERMS_TWO_PLAYER, RewardTerm
 from envs.football.rewards_v1 import TERMS_SINGLE_PLAYER_V1, TERMS_TWO_PLAYER_V1
@@ -34,6 +33,7 @@ GK, CB, LB, CM, AM, CF = 0, 1, 2, 5, 8, 9
 RM = 7
 
 BALL_X, BALL_Y = (-0.8, 0.8), (-0.36, 0.36)
+ATTACK_BALL_X = (0.4, 0.8)  # the ball's x in a curriculum start (the env's attack_start_share)
 FIELD_X, FIELD_Y = (-0.9, 0.9), (-0.38, 0.38)
 NEAR_BALL = (0.01, 0.03)  # distance of our first player from the ball, pitch units
 KEEPER_X, KEEPER_Y = (-1.0, -0.9), (-0.1, 0.1)  # inside the own goal area, own frame
@@ -102,9 +102,10 @@ def fixed_layout(scenario: FootballScenario) -> Layout:
     return Layout(ball=(0.0, 0.0), left=left, right=right)
 
 
-def random_layout(scenario: FootballScenario, rng: np.random.Generator) -> Layout:
-    """A start drawn from ``rng`` by the rules in the module docstring (our team on the left)."""
-    ball = (float(rng.uniform(*BALL_X)), float(rng.uniform(*BALL_Y)))
+def random_layout(scenario: FootballScenario, rng: np.random.Generator, attack: bool = False) -> Layout:
+    """A start drawn from ``rng`` by the rules in the module docstring (our team on the left);
+    ``attack`` draws the ball's x from ``ATTACK_BALL_X`` instead (a curriculum start)."""
+    ball = (float(rng.uniform(*(ATTACK_BALL_X if attack else BALL_X))), float(rng.uniform(*BALL_Y)))
     angle = rng.uniform(0.0, 2.0 * np.pi)
     radius = rng.uniform(*NEAR_BALL)
     first = (float(np.clip(ball[0] + radius * np.cos(angle), -1.0, 1.0)),
@@ -159,8 +160,3 @@ def episode_plan(scenario: FootballScenario) -> _EpisodePlan:
         plan = _PLANS[scenario.level] = _EpisodePlan(scenario)
         register_scenario(scenario.level, plan.build)
     return plan
-
-
-def keeper_in_own_box(x: float, y: float) -> bool:
-    """Whether an own-frame position lies in the team's own penalty area."""
-    return pitch.in_penalty_area(-x, -y)

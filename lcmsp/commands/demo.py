@@ -19,12 +19,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("instructions", nargs="*", metavar="INSTRUCTION",
                         help="instructions, or dataset ids such as normal-034 (default: a few from the dataset)")
     from lcmsp.demo import DEFAULT_SCENARIO, demo_scenarios
+    from lcmsp.translator import translator_names
 
     parser.add_argument("--scenario", default=DEFAULT_SCENARIO, choices=demo_scenarios())
     parser.add_argument("--checkpoint", default=None,
                         help="policy.pt or run folder (default: the shipped checkpoints/SCENARIO/policy.pt); "
                         "'random' for a random policy")
-    parser.add_argument("--translator", default=None, choices=["talar", "dtp"],
+    parser.add_argument("--translator", default=None, choices=translator_names(),
                         help="default: dtp when an LLM is configured, talar otherwise")
     parser.add_argument("--llm", default=None, metavar="SPEC",
                         help="LLM for DTP (default: $LCMSP_LLM; see docs/dtp.md)")

@@ -15,6 +15,7 @@ from pathlib import Path
 
 HELP = "evaluate translators and multi-style policies; write a report folder (tables, plots, summary)"
 
+from lcmsp.commands import add_dtp_options, add_scenario_option
 from lcmsp.evaluation.studies import STUDIES
 
 
@@ -37,7 +38,7 @@ def name_list(text: str) -> list[str]:
 
 def add_common_arguments(parser: argparse.ArgumentParser) -> None:
     """Options shared by `evaluate` and `compare`."""
-    parser.add_argument("--scenario", help="highway, grf-single-player, grf-two-player or grf-5v5")
+    add_scenario_option(parser)
     parser.add_argument("--out", metavar="DIR", help="report folder (default reports/STUDY-SCENARIO-TIME)")
     parser.add_argument("--overwrite", action="store_true", help="write into a non-empty --out folder")
     parser.add_argument("--from-results", metavar="DIR",
@@ -70,13 +71,7 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
                        help="only the test part of the paper's split (seed 0), which the shipped TALAR models never saw")
     words.add_argument("--repeats", type=int, default=1, metavar="R",
                        help="translations per instruction (default 1; with DTP add --no-cache for fresh ones)")
-    words.add_argument("--llm", action="append", default=[], metavar="SPEC",
-                       help="the LLM for dtp (docs/dtp.md); repeat it to compare LLMs, labelled dtp:SPEC")
-    words.add_argument("--no-cache", action="store_true", help="dtp: always ask the LLM")
-    words.add_argument("--cache-dir", default=None, help="dtp: reply cache folder")
-    words.add_argument("--record", metavar="FILE", default=None, help="dtp: append every LLM exchange to this transcript")
-    words.add_argument("--on-no-table", choices=("error", "neutral"), default="error",
-                       help="dtp: an answer with no degree table is a failed translation (default) or neutral")
+    add_dtp_options(words, several_llms=True)
     words.add_argument("--option", action="append", default=[], metavar="TRANSLATOR.KEY=VALUE",
                        help="an option for a translator's from_options, e.g. talar.model_path=FILE (repeatable)")
 

@@ -13,26 +13,17 @@ import argparse
 import json
 import sys
 
+from lcmsp.commands import add_dtp_options, add_scenario_option
+
 HELP = "translate an instruction into style parameters (DTP with an LLM, or TALAR)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("instruction", help="the instruction, in quotes")
-    parser.add_argument("--scenario", required=True, help="highway, grf-single-player, grf-two-player or grf-5v5")
+    add_scenario_option(parser, required=True)
     parser.add_argument("--translator", default="dtp", help="dtp (default) or talar")
-    parser.add_argument(
-        "--llm", metavar="SPEC", default=None,
-        help="the LLM for dtp, e.g. openai:gpt-4o, vllm:MODEL, openai:MODEL@http://127.0.0.1:8000/v1, "
-        "anthropic:MODEL, transformers:FOLDER, replay:FILE.jsonl (default: $LCMSP_LLM; see docs/dtp.md)",
-    )
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of text")
-    parser.add_argument("--no-cache", action="store_true", help="always ask the LLM; do not read or write the cache")
-    parser.add_argument("--cache-dir", default=None, help="reply cache folder (default: $LCMSP_CACHE_DIR or ~/.cache/lcmsp/llm)")
-    parser.add_argument("--record", metavar="FILE", default=None, help="append every LLM exchange to this transcript")
-    parser.add_argument(
-        "--on-no-table", choices=("error", "neutral"), default="error",
-        help="when the LLM gives no degree table even when asked again: fail (default) or use the neutral style",
-    )
+    add_dtp_options(parser, several_llms=False)
     parser.add_argument(
         "--option", action="append", default=[], metavar="KEY=VALUE",
         help="extra option for a non-dtp translator's from_options (repeatable)",

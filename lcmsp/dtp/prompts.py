@@ -25,7 +25,7 @@ import json
 from dataclasses import dataclass
 from typing import Mapping
 
-from envs.scenarios import get_scenario
+from envs.scenarios import get_scenario, scenario_names
 from envs.styles import OptionGroup, StyleParam, StyleSpec
 from lcmsp.translator import FLOAT_DEGREES, NO_PREFERENCE, degree_keys, neutral_degrees
 
@@ -203,9 +203,10 @@ def _examples(spec: StyleSpec) -> str:
 
 def build_prompt(spec: StyleSpec, instruction: str) -> str:
     """The full user prompt asking for the degree table of ``instruction``."""
-    background = get_scenario(spec.scenario).description
+    background = get_scenario(spec.scenario).description if spec.scenario in scenario_names() else ""
     if not background:
-        raise ValueError(f"no DTP background text for scenario {spec.scenario!r}; give its Scenario a description")
+        raise ValueError(f"no DTP background text for scenario {spec.scenario!r}; register it "
+                         "(envs.scenarios.register_scenario) with a description")
     sections = [
         f"Scenario\n{background} The way it behaves is set by style parameters.",
         f"{_STYLE_INTRO}\n\n{_TYPE_TABLE}",

@@ -49,7 +49,7 @@ class StudyConfig:
     study: str
     """One of :data:`STUDIES`."""
     scenario: str
-    """highway, grf-single-player, grf-two-player or grf-5v5."""
+    """A registered scenario's name (``envs.scenarios``)."""
     translators: Sequence[str] = ()
     """Translator labels, e.g. ``dtp``, ``talar``, ``dtp:ollama:llama3.1:8b``."""
     translator_options: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)

@@ -2,7 +2,7 @@
 
 * **Indicators** (Table 3): one target parameter at 0 / 0.5 / 1 (a Bool at
   0 / 1), every other parameter drawn at random per episode by the training
-  style generator; the target's indicator (:data:`~lcmsp.evaluation.metrics.INDICATORS`).
+  style generator; the target's indicator (``Scenario.indicators``).
 * **Combinations** (Table 11, D.2): every distinct labelled target of the
   instruction sets, played at its full style (unspecified parameters neutral)
   and judged with the Table 10 criteria; success per combination set.
