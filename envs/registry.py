@@ -34,8 +34,20 @@ from gymnasium import spaces
 from pettingzoo import AECEnv, ParallelEnv
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 
-FOOTBALL_ENVS: tuple[str, ...] = ("grf_single_player_v0", "grf_two_player_v0", "grf_5v5_v0", "grf_single_player_v1",
-                                   "grf_two_player_v1")
+def _football_envs() -> tuple[str, ...]:
+    """The PettingZoo module names of every version of the registered football scenarios."""
+    from envs.scenarios import scenarios
+
+    names = []
+    for scenario in scenarios():
+        pattern = getattr(scenario.env_factory, "module_pattern", None)  # the built-in GRF scenarios' factory
+        if pattern is not None:
+            names += [pattern.format(version).rsplit(".", 1)[1] for version in scenario.versions]
+    return tuple(names)
+
+
+FOOTBALL_ENVS: tuple[str, ...] = _football_envs()
+"""``grf_single_player_v0``, ``grf_single_player_v1``, ... (from ``envs.scenarios``)."""
 # The order of the flat observation; the mask comes last so a model can slice it off the end.
 FLAT_KEYS: tuple[str, ...] = ("observation", "style", "action_mask")
 

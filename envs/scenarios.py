@@ -114,8 +114,6 @@ class Scenario:
     """Training plays against a pool of its own snapshots."""
     train_defaults: Mapping[str, Any] = field(default_factory=dict)
     """``TrainConfig`` overrides of this scenario's family (dotted names)."""
-    gym_ids: Mapping[int, str] = field(default_factory=dict)
-    """Version -> the gymnasium id of its single-agent view."""
     demo: DemoSetup | None = None
     """Set when ``lcmsp demo`` can play the scenario."""
     max_steps: int | None = None
@@ -389,7 +387,6 @@ HIGHWAY_SCENARIO = register_scenario(Scenario(
                       "set-3": ("ttc", "lane_preference")},
     train_defaults={"ppo.learning_rate": 1e-4, "ppo.gamma": 0.995, "ppo.entropy_coef": 0.05,
                     "ppo.max_grad_norm": 30.0, "rollout.trajectory_length": 64, "rollout.batch_size": 15_000},
-    gym_ids={0: "lcmsp/HighwayStyle-v0", 1: "lcmsp/HighwayStyle-v1"},
     demo=DemoSetup(("normal-004", "normal-007", "normal-010"), ("average_speed_mps", "crashed")),
     max_steps=400,
 ))
@@ -411,7 +408,6 @@ SINGLE_PLAYER_SCENARIO = register_scenario(Scenario(
     ),
     subject=_FOOTBALL_SUBJECT,
     combination_sets={"navigate": ("area_x", "area_y", "move_type"), "shot": ("shot_type", "move_type")},
-    gym_ids={0: "lcmsp/GRFSinglePlayer-v0", 1: "lcmsp/GRFSinglePlayer-v1"},
     # Styles the shipped policy follows (move type, the wings and centre) and, last, one it does not
     # (the back third), as measured in docs/results.md.
     builtin_opponent=True, render_width_kwarg="render_width",
@@ -438,7 +434,6 @@ TWO_PLAYER_SCENARIO = register_scenario(Scenario(
     ),
     subject=_FOOTBALL_SUBJECT,
     combination_sets={"ball-control": ("formation_type", "pass", "hold_ball"), "shot": ("shot_type", "move_type")},
-    gym_ids={0: "lcmsp/GRFTwoPlayer-v0", 1: "lcmsp/GRFTwoPlayer-v1"},
     builtin_opponent=True, render_width_kwarg="render_width",
     demo=DemoSetup(("normal-025", "normal-010", "normal-043", "normal-019"),
                    ("goals", "shots", "passes", "hold_ball", "mean_x")),
@@ -474,7 +469,7 @@ FIVE_V_FIVE_SCENARIO = register_scenario(Scenario(
         "A match runs for 3000 steps."
     ),
     subject=_FOOTBALL_SUBJECT, tactics=TACTICS, opponents=("builtin_ai", "policy"), self_play=True,
-    gym_ids={0: "lcmsp/GRF5v5-v0"}, max_steps=3000, builtin_opponent=True, render_width_kwarg="render_width",
+    max_steps=3000, builtin_opponent=True, render_width_kwarg="render_width",
 ))
 
 BUILTIN = MappingProxyType({s.name: s for s in (HIGHWAY_SCENARIO, SINGLE_PLAYER_SCENARIO, TWO_PLAYER_SCENARIO,
