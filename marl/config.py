@@ -106,6 +106,10 @@ class RolloutConfig:
     """Where workers run: "local" (processes on this machine) or "ray" (Ray actors)."""
     ray_address: str = ""
     """Ray cluster to join with the ray backend ("auto", "ray://head:10001"); empty starts a local Ray."""
+    restart_at_checkpoint: bool = False
+    """Start fresh episodes in every env at each checkpoint, so that a resumed run is step for step the one that
+    was never stopped. Off by default: episodes run on across checkpoints (a 5v5 match is 3,000 steps), and a
+    resumed run starts fresh ones."""
 
 
 @dataclass

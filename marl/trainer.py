@@ -1,17 +1,17 @@
 """The training loop: collect, update, log, checkpoint, resume.
 
 Each update collects chunks until ``rollout.batch_size`` agent transitions
-are gathered, then runs one dual-clip PPO update. Every
-``checkpoint_every`` updates the envs start fresh episodes (a *boundary*) and
-``checkpoint.pt`` / ``policy.pt`` are written atomically; they are also
-written when the run ends or is interrupted (Ctrl-C). ``resume=True``
-continues from ``checkpoint.pt`` with the same weights, optimizer, RNG
-states, opponent pool and counters; resumed from a boundary checkpoint, the
-run is step for step the one that was never stopped (tested). One resumed
-from an interruption between boundaries starts fresh episodes there; an
-interruption before any update finished since the last checkpoint keeps that
-checkpoint. A resume keeps the stored settings except ``RESUMABLE_CHANGES``
-and refuses any other change.
+are gathered, then runs one dual-clip PPO update. Every ``checkpoint_every``
+updates ``checkpoint.pt`` / ``policy.pt`` are written atomically; they are
+also written when the run ends or is interrupted (Ctrl-C). The envs start
+fresh episodes (a *boundary*) when the run starts or resumes; episodes run
+on across checkpoints. ``resume=True`` continues from ``checkpoint.pt`` with
+the same weights, optimizer, RNG states, opponent pool and counters, and
+fresh episodes. With ``rollout.restart_at_checkpoint`` every checkpoint is
+a boundary too, and a run resumed from one is step for step the one that
+was never stopped (tested). An interruption before any update finished
+since the last checkpoint keeps that checkpoint. A resume keeps the stored
+settings except ``RESUMABLE_CHANGES`` and refuses any other change.
 """
 
 from __future__ import annotations
@@ -200,7 +200,7 @@ class Trainer:
         try:
             started = False
             while self.update < config.updates:
-                if not started or self.update % config.checkpoint_every == 0:
+                if not started or (config.rollout.restart_at_checkpoint and self.update % config.checkpoint_every == 0):
                     self._start_boundary()
                     started = True
                 log = self._one_update()

@@ -18,7 +18,8 @@ from marl.config import NetworkConfig
 from marl.collector import Collector
 from marl.trainer import Trainer
 
-SMALL = {"rollout.batch_size": 128, "rollout.trajectory_length": 32, "network.hidden": 32, "network.style_hidden": 16}
+SMALL = {"rollout.batch_size": 128, "rollout.trajectory_length": 32, "network.hidden": 32, "network.style_hidden": 16,
+         "rollout.restart_at_checkpoint": True}
 
 
 def _train(run_dir, updates, resume=False, workers=0, scenario="grf-single-player"):
@@ -176,7 +177,7 @@ def test_5v5_self_play_uses_snapshots_and_the_builtin_ai_and_survives_eviction(t
         "updates": 4, "checkpoint_every": 2, "rollout.num_workers": 0, "rollout.envs_per_worker": 2,
         "rollout.batch_size": 64, "rollout.trajectory_length": 16, "network.hidden": 32, "network.style_hidden": 16,
         "selfplay.latest_prob": 0.0, "selfplay.builtin_prob": 0.5, "selfplay.snapshot_every": 1,
-        "selfplay.pool_size": 1,
+        "selfplay.pool_size": 1, "rollout.restart_at_checkpoint": True,
     })
     trainer = Trainer(config, tmp_path, tensorboard=False)
     try:
@@ -228,6 +229,7 @@ FIVE_SMALL = {
     "checkpoint_every": 2, "rollout.num_workers": 0, "rollout.envs_per_worker": 2, "rollout.batch_size": 64,
     "rollout.trajectory_length": 16, "network.hidden": 32, "network.style_hidden": 16, "selfplay.latest_prob": 0.3,
     "selfplay.builtin_prob": 0.3, "selfplay.snapshot_every": 1, "selfplay.pool_size": 2,
+    "rollout.restart_at_checkpoint": True,
 }
 
 
@@ -277,3 +279,26 @@ def _train_5v5(run_dir, updates, resume=False):
     finally:
         trainer.close()
     return trainer, history
+
+
+def test_a_checkpoint_in_the_middle_of_a_5v5_match_leaves_the_match_running(tmp_path):
+    """Without restart_at_checkpoint (the default), episodes run on across checkpoints; a resume starts fresh ones."""
+    settings = {**FIVE_SMALL, "rollout.restart_at_checkpoint": False, "checkpoint_every": 1, "updates": 3}
+    trainer = Trainer(TrainConfig.for_scenario("grf-5v5", **settings), tmp_path, tensorboard=False)
+    try:
+        trainer.run(progress=False)
+        adapters = trainer.collector.workers[0].group.adapters
+        # A 16-step chunk of 2 envs gives at least 2 x 4 x 16 = 128 >= 64 learner transitions: one chunk per update,
+        # so 3 updates are 48 steps of one match (3,000 steps long), through 3 checkpoints.
+        assert [adapter._steps for adapter in adapters] == [48, 48]
+        assert torch.load(tmp_path / "checkpoint.pt", weights_only=False)["update"] == 3
+    finally:
+        trainer.close()
+    resumed = Trainer(TrainConfig.for_scenario("grf-5v5", **{**settings, "updates": 4}), tmp_path, resume=True,
+                      tensorboard=False)
+    try:
+        resumed.run(progress=False)
+        assert [adapter._steps for adapter in resumed.collector.workers[0].group.adapters] == [16, 16]
+    finally:
+        resumed.close()
+
