@@ -10,18 +10,21 @@
 # half of their episodes starting in the attacking part of the pitch (ATTACK_START, a curriculum: lower it
 # on --resume to anneal to the paper's starts; docs/training.md).
 # ENV_VERSION=0 gives the recipe of the v0 policies (gamma 0.99, entropy 0.01, scalar critic).
-# 5v5 trains on v0 in self-play against a snapshot pool and the built-in AI (TrainConfig.selfplay).
+# 5v5 v1 (the lead-change win term, docs/football.md) trains with gamma 0.999, the per-term critic and half
+# of the episodes on evaluation-like styles, in self-play against a snapshot pool and the built-in AI
+# (TrainConfig.selfplay). ENV_VERSION=0 gives the recipe of the shipped v0 policies.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SCENARIO="${SCENARIO:?set SCENARIO to grf-single-player, grf-two-player or grf-5v5}"
-case "$SCENARIO" in
-  grf-5v5) VERSION="${ENV_VERSION:-0}" ;;
-  *) VERSION="${ENV_VERSION:-1}" ;;
-esac
+VERSION="${ENV_VERSION:-1}"
 # The shipped v0 policies are in checkpoints/<scenario>; a v1 run trains in runs/<scenario>-v1 until it ships.
 if [ "$VERSION" = 0 ]; then RUN_DIR="${RUN_DIR:-checkpoints/$SCENARIO}"; else RUN_DIR="${RUN_DIR:-runs/$SCENARIO-v1}"; fi
 if [ "$VERSION" = 0 ]; then
   RECIPE=(--ppo.gamma 0.99 --ppo.entropy_coef 0.01)
+elif [ "$SCENARIO" = grf-5v5 ]; then
+  # 3,000-step matches: gamma 0.999 (the paper's; a 1,000-step horizon) with the lead-change win term of v1.
+  RECIPE=(--ppo.gamma 0.999 --ppo.entropy_coef 0.02 --ppo.entropy_coef_final 0.01 --ppo.entropy_anneal_updates 300
+          --critic.per_term true --styles.eval_share 0.5)
 else
   RECIPE=(--ppo.gamma 0.995 --ppo.entropy_coef 0.02 --ppo.entropy_coef_final 0.01 --ppo.entropy_anneal_updates 300
           --critic.per_term true --styles.eval_share 0.5 --styles.attack_start_share "${ATTACK_START:-0.5}")

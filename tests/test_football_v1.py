@@ -8,13 +8,14 @@ import pytest
 from envs.football.events import EventDetector, StepEvents
 from envs.football.features import FeatureEncoder, FeatureLayout
 from envs.football.rewards import RewardModel
-from envs.football.rewards_v1 import TERMS_SINGLE_PLAYER_V1, TERMS_TWO_PLAYER_V1
+from envs.football.rewards_v1 import TERMS_5V5_V1, TERMS_SINGLE_PLAYER_V1, TERMS_TWO_PLAYER_V1
 from envs.football.team_view import team_view
-from envs.styles import GRF_SINGLE_PLAYER, GRF_TWO_PLAYER
+from envs.styles import GRF_5V5, GRF_SINGLE_PLAYER, GRF_TWO_PLAYER
 from tests.football_raw import raw_observation
 
 SINGLE = RewardModel(TERMS_SINGLE_PLAYER_V1, GRF_SINGLE_PLAYER)
 TWO = RewardModel(TERMS_TWO_PLAYER_V1, GRF_TWO_PLAYER)
+FIVE = RewardModel(TERMS_5V5_V1, GRF_5V5)
 
 
 def term(model: RewardModel, spec, style: dict, events: StepEvents, name: str) -> float:
@@ -102,7 +103,7 @@ def test_an_interception_ends_our_possession_and_its_pay():
     assert term(TWO, GRF_TWO_PLAYER, {}, ours, "get_possession") == pytest.approx(-0.1)
 
 
-@pytest.mark.parametrize("module_name", ["grf_single_player_v1", "grf_two_player_v1"])
+@pytest.mark.parametrize("module_name", ["grf_single_player_v1", "grf_two_player_v1", "grf_5v5_v1"])
 def test_v1_envs_pass_the_parallel_api_test_and_name_every_term(module_name):
     import importlib
 
@@ -115,7 +116,7 @@ def test_v1_envs_pass_the_parallel_api_test_and_name_every_term(module_name):
     _, _, _, _, infos = env.step({agent: 0 for agent in env.agents})
     names = set(next(iter(infos.values()))["reward_terms"])
     assert {"get_possession", "shot_goal_area", "move_run"} <= names
-    assert any(name.startswith("shaping_") for name in names)
+    assert any(name.startswith("shaping_") for name in names) or "shot_on_target" in names
     env.close()
 
 
@@ -158,3 +159,34 @@ def test_the_attack_start_curriculum_moves_only_shot_style_starts_into_the_attac
         plain.close()
     with pytest.raises(ValueError, match="attack_start_share must lie in"):
         grf_single_player_v1.parallel_env(attack_start_share=1.5)
+
+
+@pytest.mark.parametrize("scores, result", [
+    ([(1, 0)], 1), ([(1, 0), (1, 1)], 0), ([(1, 0), (1, 1), (2, 1)], 1), ([(0, 1)], -1), ([(0, 1), (1, 1)], 0),
+    ([(0, 1), (0, 2), (1, 2), (2, 2), (3, 2)], 1), ([], 0),
+])
+def test_the_5v5_v1_win_term_is_paid_as_the_lead_changes_and_sums_to_the_result(scores, result):
+    paid, before = [], (0, 0)
+    for ours, theirs in scores:
+        events = StepEvents(goals_for=ours - before[0], goals_against=theirs - before[1], score_margin=ours - theirs)
+        paid.append(term(FIVE, GRF_5V5, {"win": 1.0}, events, "win"))
+        before = (ours, theirs)
+    assert sum(paid) == result
+    # Going ahead pays at once, 3,000 steps before the final whistle.
+    assert paid[:1] == [] or paid[0] == (1.0 if scores[0][0] > scores[0][1] else -1.0)
+
+
+def test_the_5v5_v1_style_terms_total_about_one_goal_over_a_match():
+    held = StepEvents(in_possession=True)
+    assert 3000 * term(FIVE, GRF_5V5, {"hold_ball": 1.0}, held, "hold_ball") == pytest.approx(1.0)
+    passed = StepEvents(pass_completed=True)
+    assert 100 * term(FIVE, GRF_5V5, {"pass": 1.0}, passed, "pass") == pytest.approx(1.0)
+    high = StepEvents(mean_x=1.0)
+    assert 3000 * term(FIVE, GRF_5V5, {"formation": 1.0}, high, "formation") == pytest.approx(1.0)
+    assert 3000 * term(FIVE, GRF_5V5, {"formation": 0.0}, high, "formation") == pytest.approx(-1.0)
+    goal = StepEvents(goals_for=1, score_margin=1)
+    assert term(FIVE, GRF_5V5, {"goal": 1.0}, goal, "goal") == pytest.approx(1.0)
+    shot = StepEvents(shot_zone="outside")
+    assert term(FIVE, GRF_5V5, {"goal": 1.0}, shot, "shot_on_target") == pytest.approx(0.1)
+    assert term(FIVE, GRF_5V5, {"goal": 0.0}, shot, "shot_on_target") == 0.0
+

@@ -56,6 +56,7 @@ class StepEvents:
     flight_move: str | None = None  # while the team's own pass or shot is in flight: how its carrier last moved
     prev_mean_x: float = 0.0  # the outfield mean position one step before (the first step: this step's)
     prev_mean_y: float = 0.0
+    score_margin: int = 0  # the team's goals minus the opponent's so far, this step's included
 
 
 @dataclass
@@ -130,6 +131,7 @@ class EventDetector:
             spacing=self._spacing(view),
             match_over=match_over,
             steps_left=view.steps_left,
+            score_margin=int(view.score_own - view.score_opp),
         )
         if match_over:
             events.result = int(np.sign(view.score_own - view.score_opp))

@@ -1,4 +1,7 @@
-"""Reward terms of ``grf_single_player_v1`` and ``grf_two_player_v1``: every asked behaviour pays.
+"""Reward terms of the v1 football envs: every asked behaviour pays.
+
+``grf_single_player_v1`` and ``grf_two_player_v1`` first (the table below), then
+``grf_5v5_v1`` (:data:`TERMS_5V5_V1`, the second table).
 
 The v0 terms (:mod:`envs.football.rewards`) made the asked behaviour unprofitable in four
 ways (docs/results.md): a goal ends the episode and with it every per-step style term, so
@@ -22,15 +25,38 @@ group, :func:`max_step_reward`) and ``M = 1`` a margin, so a goal from the asked
 more than holding the ball, in the asked style, for the rest of the episode. The shaping terms
 are potential-based (Ng, Harada and Russell, 1999), so they guide toward the asked area without
 changing which policy is optimal; ``γ = SHAPING_GAMMA`` is the recipe's discount.
+
+``grf_5v5_v1``, whose match lasts 3,000 steps:
+
+| term | value per step | scale | weight |
+|---|---|---|---|
+| win | change of sign(goals for − goals against): +1 when the team goes ahead, −1 when it falls from ahead to level, ...; sums to the match result (+1, 0, −1) | 1 | w |
+| goal, lose_goal | goals scored, conceded | 1, −1 | w |
+| shot_on_target | a shot detected toward the goal (any zone) | 0.1 | goal's w |
+| shot_goal_area, shot_penalty_area | a shot from the zone | 0.1 | w |
+| hold_ball | 1 while the team touched the ball last | 1 / 3000 | w |
+| get_possession | possessions won minus lost | 1 / 50 | w |
+| formation | mean x of the outfield (−1 own goal line, +1 the opponent's) | 1 / 3000 | 2w − 1 |
+| spacing | spacing − 0.35 | 1 / (3000 · 0.3) | 2w − 1 |
+| pass | completed passes | 1 / 100 | w |
+| move_run, move_dribble, move_sprint | 1 while the carrier moves that way | 1 / 3000 | w |
+
+The v0 win term paid only at the final step, worth ``0.99 ** 3000`` of itself at kick-off; v1 pays it
+as the lead changes, and it still sums to the match result. Every style term's scale is chosen so that
+its largest plausible total over a match is about 1, one goal: a term paid at most 1 every step gets
+1 / 3,000, passes 1 / 100 (:data:`PASSES_PER_MATCH`), possession changes 1 / 50, spacing's deviation
+1 / (3,000 x 0.3). So no style drowns another, and none outweighs scoring.
 """
 
 from __future__ import annotations
 
 from typing import Callable
 
+import numpy as np
+
 from envs.football import pitch
 from envs.football.events import StepEvents
-from envs.football.rewards import FORMATION_AREAS, RewardTerm, in_area
+from envs.football.rewards import FORMATION_AREAS, SPACING_REFERENCE, RewardTerm, in_area
 
 SHAPING_GAMMA = 0.995
 """γ of the shaping terms; the v1 training recipe uses the same discount."""
@@ -117,3 +143,40 @@ TERMS_TWO_PLAYER_V1: tuple[RewardTerm, ...] = (
     *(_shot_term(zone, _SHOT_SCALE, max_step_reward(3)) for zone in ("goal_area", "penalty_area")),
     *(_move_term(kind) for kind in ("run", "dribble")),
 )
+
+
+# ----------------------------------------------------------------------------------------------------- 5v5
+MATCH_STEPS = 3000
+"""Steps of a 5v5 match (``FIVE_V_FIVE.game_duration``): the per-step scales below are per match."""
+PASSES_PER_MATCH = 100.0
+"""About how many completed passes a passing team makes in a match (the paper's spacing-0 team: 163)."""
+POSSESSION_CHANGES_PER_MATCH = 50.0
+"""About how many times the ball changes team in a match."""
+SPACING_SPAN = 0.3
+"""How far a team's spacing strays from ``SPACING_REFERENCE`` at most, in pitch units."""
+
+
+def _margin_sign_change(events: StepEvents) -> float:
+    before = events.score_margin - events.goals_for + events.goals_against
+    return float(np.sign(events.score_margin) - np.sign(before))
+
+
+TERMS_5V5_V1: tuple[RewardTerm, ...] = (
+    RewardTerm("win", _margin_sign_change, 1.0, "win"),
+    RewardTerm("goal", lambda e: float(e.goals_for), 1.0, "goal"),
+    RewardTerm("lose_goal", lambda e: float(e.goals_against), -1.0, "lose_goal"),
+    RewardTerm("shot_on_target", lambda e: float(e.shot_zone is not None), 0.1, "goal"),
+    RewardTerm("hold_ball", lambda e: float(e.in_possession), 1.0 / MATCH_STEPS, "hold_ball"),
+    RewardTerm("get_possession", lambda e: float(e.possession_won) - float(e.possession_lost),
+               1.0 / POSSESSION_CHANGES_PER_MATCH, "get_possession"),
+    RewardTerm("formation", lambda e: e.mean_x, 1.0 / MATCH_STEPS, "formation", centred=True),
+    RewardTerm("spacing", lambda e: e.spacing - SPACING_REFERENCE, 1.0 / (MATCH_STEPS * SPACING_SPAN), "spacing",
+               centred=True),
+    RewardTerm("pass", lambda e: float(e.pass_completed), 1.0 / PASSES_PER_MATCH, "pass"),
+    *(RewardTerm(f"shot_{zone}", (lambda zone: lambda e: float(e.shot_zone == zone))(zone), 0.1, f"shot_{zone}")
+      for zone in ("goal_area", "penalty_area")),
+    *(RewardTerm(f"move_{kind}", (lambda kind: lambda e: float(e.carrier_move == kind))(kind), 1.0 / MATCH_STEPS,
+                 f"move_{kind}") for kind in ("run", "dribble", "sprint")),
+)
+"""``grf_5v5_v1``'s terms (the second table of the module docstring)."""
+
