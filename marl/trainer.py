@@ -53,6 +53,8 @@ class UpdateLog:
     metrics: dict[str, float] = field(default_factory=dict)
     style_metrics: dict[str, float] = field(default_factory=dict)
     opponents: dict[str, dict[str, float]] = field(default_factory=dict)
+    learner_rating: float | None = None
+    """The learner's Elo-style rating against its pool (self-play only)."""
 
 
 # Settings a resumed run may change: how far it goes and where it runs, not what it computes.
@@ -285,6 +287,7 @@ class Trainer:
             seconds=seconds, loss=loss, episodes=len(returns), mean_return=float(np.mean(returns)) if returns else None,
             term_returns={k: float(np.mean(v)) for k, v in terms.items()},
             metrics={k: float(np.mean(v)) for k, v in metrics.items()}, style_metrics=split, opponents=opponents,
+            learner_rating=float(self.pool.learner_rating) if self.pool.enabled else None,
         )
 
     def _log(self, log: UpdateLog) -> None:
@@ -293,7 +296,7 @@ class Trainer:
                       "seconds": log.seconds,
                       "mean_return": log.mean_return, "episodes": log.episodes, "loss": vars(log.loss),
                       "term_returns": log.term_returns, "metrics": log.metrics, "style_metrics": log.style_metrics,
-                      "opponents": log.opponents}
+                      "opponents": log.opponents, "learner_rating": log.learner_rating}
             file.write(json.dumps(record) + "\n")
         if self._writer is None or log.update % self.config.log_every:
             return
