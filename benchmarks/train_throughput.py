@@ -11,8 +11,15 @@ In one run:
    of wall time, collection *and* updates included. The peak of the summed
    resident memory of the learner and its workers is sampled every 0.2 s.
 
-Prints both and ends with ``RESULT train_vs_raw_engine <ratio>`` (5v5) and
-``RESULT train_vs_raw_engine_highway <ratio>``.
+The single-player scenario is measured the same way (the raw engine with its
+one left player controlled; training with ``scripts/train_football.sh``'s v1
+recipe: per-term critic, 4 epochs, 4,096-transition batches, 2 envs per worker),
+and the share of the training's wall time spent in the PPO update, while the
+workers wait, is printed beside it.
+
+Prints them and ends with ``RESULT train_vs_raw_engine <ratio>`` (5v5),
+``RESULT train_vs_raw_engine_highway <ratio>`` and
+``RESULT train_vs_raw_engine_single_player <ratio>``.
 """
 
 from __future__ import annotations
@@ -45,6 +52,29 @@ def _raw_football(seconds: float, queue) -> None:
         if done:
             env.reset()
     queue.put(8 * steps / (time.perf_counter() - start))
+
+
+def _raw_single_player(seconds: float, queue) -> None:
+    from gfootball.env import config as gf_config
+    from gfootball.env import football_env
+
+    from envs.football.scenarios import SINGLE_PLAYER_V1, episode_plan, random_layout
+
+    plan = episode_plan(SINGLE_PLAYER_V1)
+    env = football_env.FootballEnv(gf_config.Config({
+        "level": SINGLE_PLAYER_V1.level, "action_set": "default", "players": ["agent:left_players=1"],
+        "real_time": False}))
+    rng = np.random.default_rng(0)
+    plan.layout = random_layout(SINGLE_PLAYER_V1, rng)
+    env.reset()
+    steps, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        _, _, done, _ = env.step([int(rng.integers(19))])
+        steps += 1
+        if done:
+            plan.layout = random_layout(SINGLE_PLAYER_V1, rng)  # a fresh start each episode, as the env draws
+            env.reset()
+    queue.put(steps / (time.perf_counter() - start))
 
 
 def _raw_highway(seconds: float, queue) -> None:
@@ -106,13 +136,20 @@ class PeakMemory:
         self._thread.join()
 
 
-def train_throughput(scenario: str, updates: int, batch_size: int, run_dir: str) -> tuple[float, int]:
+# scripts/train_football.sh's v1 recipe, the settings that cost learner time.
+SMALL_RECIPE = {"env_version": 1, "ppo.epochs": 4, "ppo.gamma": 0.995, "critic.per_term": True,
+                "rollout.envs_per_worker": 2, "styles.eval_share": 0.5}
+
+
+def train_throughput(scenario: str, updates: int, batch_size: int, run_dir: str,
+                     extra: dict | None = None) -> tuple[float, int, float]:
+    """Agent transitions learned per second (the first update left out), peak memory, learner's share of the time."""
     from marl.config import TrainConfig
     from marl.trainer import Trainer
 
     config = TrainConfig.for_scenario(scenario, **{
         "updates": updates, "rollout.num_workers": 2, "rollout.batch_size": batch_size,
-        "checkpoint_every": updates,
+        "checkpoint_every": updates, **(extra or {}),
     })
     with PeakMemory() as memory:
         trainer = Trainer(config, run_dir, tensorboard=False)
@@ -122,7 +159,8 @@ def train_throughput(scenario: str, updates: int, batch_size: int, run_dir: str)
         finally:
             trainer.close()
     timed = history[1:] or history
-    return sum(h.agent_steps for h in timed) / sum(h.seconds for h in timed), memory.peak
+    seconds = sum(h.seconds for h in timed)
+    return sum(h.agent_steps for h in timed) / seconds, memory.peak, sum(h.learn_seconds for h in timed) / seconds
 
 
 def main() -> None:
@@ -131,18 +169,22 @@ def main() -> None:
     parser.add_argument("--updates", type=int, default=4)
     parser.add_argument("--batch-size", type=int, default=8192, help="agent transitions per update")
     parser.add_argument("--run-dir", default="/tmp/lcmsp-bench-train")
-    parser.add_argument("--only", choices=["grf-5v5", "highway"], default=None, help="measure one scenario")
+    parser.add_argument("--only", choices=["grf-5v5", "highway", "grf-single-player"], default=None,
+                        help="measure one scenario")
     args = parser.parse_args()
 
     results = {}
-    for scenario, raw_target, name in (("grf-5v5", _raw_football, "train_vs_raw_engine"),
-                                        ("highway", _raw_highway, "train_vs_raw_engine_highway")):
+    for scenario, raw_target, name, batch, extra in (
+            ("grf-5v5", _raw_football, "train_vs_raw_engine", args.batch_size, None),
+            ("highway", _raw_highway, "train_vs_raw_engine_highway", args.batch_size, None),
+            ("grf-single-player", _raw_single_player, "train_vs_raw_engine_single_player", 4096, SMALL_RECIPE)):
         if args.only and scenario != args.only:
             continue
         raw = raw_throughput(raw_target, args.seconds)
-        trained, peak = train_throughput(scenario, args.updates, args.batch_size, f"{args.run_dir}/{scenario}")
+        trained, peak, learning = train_throughput(scenario, args.updates, batch, f"{args.run_dir}/{scenario}", extra)
         print(f"{scenario}: raw engine, 2 processes, random actions: {raw:9.1f} agent transitions/s")
         print(f"{scenario}: training, 2 workers, updates included:   {trained:9.1f} agent transitions/s")
+        print(f"{scenario}: share of the training time in PPO updates: {learning:.2f}")
         print(f"{scenario}: peak memory of learner + workers: {peak / 2**30:.2f} GiB")
         results[name] = trained / raw
     for name, ratio in results.items():

@@ -55,6 +55,8 @@ class UpdateLog:
     opponents: dict[str, dict[str, float]] = field(default_factory=dict)
     learner_rating: float | None = None
     """The learner's Elo-style rating against its pool (self-play only)."""
+    learn_seconds: float = 0.0
+    """The part of ``seconds`` spent in the PPO update (the workers wait meanwhile)."""
 
 
 # Settings a resumed run may change: how far it goes and where it runs, not what it computes.
@@ -240,12 +242,16 @@ class Trainer:
             env_steps += config.rollout.trajectory_length * self.collector.num_envs
         batch = Batch.concat([c.batch for c in chunks if len(c.batch)])
         self.net.train()
+        learn_start = time.perf_counter()
         ppo = dataclasses.replace(config.ppo, entropy_coef=config.entropy_coef_at(self.update))
         loss = ppo_update(self.net, self.optimizer, batch, ppo, self.generator, config.critic.advantage_norm)
         self.update += 1
         self.env_steps += env_steps
-        elapsed = time.perf_counter() - start
-        return self._summarise(chunks, loss, transitions, env_steps / elapsed if elapsed else 0.0, elapsed)
+        end = time.perf_counter()
+        elapsed = end - start
+        log = self._summarise(chunks, loss, transitions, env_steps / elapsed if elapsed else 0.0, elapsed)
+        log.learn_seconds = end - learn_start
+        return log
 
     def _summarise(self, chunks, loss: LossStats, transitions: int, steps_per_s: float, seconds: float) -> UpdateLog:
         episodes = [(opponent, summary) for chunk in chunks for opponent, summary in chunk.episodes]
@@ -293,7 +299,7 @@ class Trainer:
     def _log(self, log: UpdateLog) -> None:
         with (self.run_dir / "progress.jsonl").open("a") as file:
             record = {"update": log.update, "env_steps": log.env_steps, "steps_per_s": log.steps_per_s,
-                      "seconds": log.seconds,
+                      "seconds": log.seconds, "learn_seconds": log.learn_seconds,
                       "mean_return": log.mean_return, "episodes": log.episodes, "loss": vars(log.loss),
                       "term_returns": log.term_returns, "metrics": log.metrics, "style_metrics": log.style_metrics,
                       "opponents": log.opponents, "learner_rating": log.learner_rating}
