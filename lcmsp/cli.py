@@ -20,6 +20,7 @@ _COMMANDS: dict[str, str] = {
     "translate": "lcmsp.commands.translate",
     "train": "lcmsp.commands.train",
     "instruct": "lcmsp.commands.instruct",
+    "serve": "lcmsp.commands.serve",
 }
 
 

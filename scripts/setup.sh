@@ -1,13 +1,15 @@
 #!/usr/bin/env bash
 # One-time, idempotent set-up of a fresh Debian machine as root: the GRF engine's
 # build dependencies, a virtual environment in .venv, gfootball 2.10.2 built from
-# source, and this project with the extras named in $LCMSP_EXTRAS.
+# source, and this project with the extras named in $LCMSP_EXTRAS. chromium and
+# chromium-driver are the browser the coach console's tests drive (tests/test_console.py).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-EXTRAS="${LCMSP_EXTRAS:-football,highway,talar,llm,rl,plots,ray,dev}"
+EXTRAS="${LCMSP_EXTRAS:-football,highway,talar,llm,rl,plots,ray,console,dev}"
 APT_PACKAGES=(git cmake build-essential libgl1-mesa-dev libsdl2-dev libsdl2-image-dev
-  libsdl2-ttf-dev libsdl2-gfx-dev libboost-all-dev libdirectfb-dev mesa-utils xvfb)
+  libsdl2-ttf-dev libsdl2-gfx-dev libboost-all-dev libdirectfb-dev mesa-utils xvfb
+  chromium chromium-driver)
 
 missing=()
 for pkg in "${APT_PACKAGES[@]}"; do
