@@ -148,6 +148,6 @@ def serve(match: LiveMatch, host: str = "127.0.0.1", port: int = 8000, log_level
     """A uvicorn server for ``match`` (not started): ``server.run()`` blocks, ``server.should_exit = True`` stops it."""
     import uvicorn
 
-    config = uvicorn.Config(create_app(match), host=host, port=port, log_level=log_level, ws="websockets",
+    config = uvicorn.Config(create_app(match), host=host, port=port, log_level=log_level, ws="websockets-sansio",
                             lifespan="on")
     return uvicorn.Server(config)

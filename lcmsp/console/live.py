@@ -137,6 +137,9 @@ class LiveMatch:
         self.controllers: dict[str, controls.InstructionController] = {}
         self.episode = 0
         self.step = 0
+        """Steps played in the current episode."""
+        self.steps_played = 0
+        """Steps played since the match started, all episodes together."""
         self.pacer = Pacer(self.config.speed, self._idle)
         self._commands: queue.Queue[Command] = queue.Queue()
         self._submitted: dict[str, collections.deque] = {}
@@ -380,6 +383,7 @@ class _Publisher(Hook):
 
     def after_step(self, env, transition) -> None:
         self.match.step = transition.step
+        self.match.steps_played += 1
         self.match._publish(transition.step, force_metrics=False)
 
 

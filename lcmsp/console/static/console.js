@@ -60,9 +60,9 @@ function setUp(message) {
 
 function teamPanel(team) {
   const panel = el("div", { class: "team", id: `team-${team}` });
-  panel.appendChild(el("h2", {}, `Team ${team}`));
+  panel.appendChild(el("h2", {}, team === "ego" ? "The car (ego)" : `Team ${team}`));
   const form = el("form", { class: "instruction" });
-  const input = el("input", { id: `instruction-${team}`, type: "text", placeholder: "e.g. dribble down the left wing",
+  const input = el("input", { id: `instruction-${team}`, type: "text", placeholder: "type an instruction and press Enter",
                               maxlength: String(meta.max_instruction_chars * 2), autocomplete: "off" });
   const button = el("button", { id: `send-${team}`, type: "submit" }, "Send");
   form.append(input, button);
@@ -102,6 +102,7 @@ function teamPanel(team) {
     if (group.exclusive) {
       const none = el("input", { type: "radio", name: `${team}-${group.name}`, id: `option-${team}-${group.name}-none` });
       none.addEventListener("change", () => {
+        for (const option of group.options) editing[`${team}/${option}`] = Date.now() + 1500;
         send({ type: "style", team, values: Object.fromEntries(group.options.map((o) => [o, 0])) });
       });
       row.append(labelled(none, "no preference"));
@@ -167,11 +168,13 @@ function showTeam(team, state) {
     document.getElementById(`value-${team}-${name}`).textContent = state.style[name].toFixed(2);
   }
   for (const group of meta.groups) {
+    // A group the coach has just clicked keeps the click until the server's style has caught up.
+    if (group.options.some((option) => (editing[`${team}/${option}`] || 0) > now)) continue;
     let any = false;
     for (const option of group.options) {
       const on = state.style[option] >= 0.5;
       any = any || on;
-      if ((editing[`${team}/${option}`] || 0) <= now) document.getElementById(`option-${team}-${option}`).checked = on;
+      document.getElementById(`option-${team}-${option}`).checked = on;
     }
     const none = document.getElementById(`option-${team}-${group.name}-none`);
     if (none) none.checked = !any;
@@ -277,6 +280,7 @@ function drawPitch(scene) {
 
 function drawRoad(scene) {
   const canvas = document.getElementById("view"), context = canvas.getContext("2d");
+  if (canvas.height !== 200) canvas.height = 200;
   const span = scene.behind_m + scene.ahead_m;
   const scale = canvas.width / span;                   // pixels per metre
   const half = scene.lane_width / 2;
