@@ -266,6 +266,13 @@ def test_a_page_of_another_origin_cannot_connect(app_match) -> None:
         assert ws.receive_json()["type"] == "meta"
 
 
+def test_only_loopback_hosts_are_quiet() -> None:
+    from lcmsp.commands.serve import is_loopback
+
+    assert [is_loopback(h) for h in ("127.0.0.1", "localhost", "::1", "127.0.0.2")] == [True] * 4
+    assert [is_loopback(h) for h in ("0.0.0.0", "::", "192.168.1.20", "example.org")] == [False] * 4
+
+
 # ------------------------------------------------------------------ a real browser
 def _artifact(path: Path) -> None:
     folder = os.environ.get("LCMSP_ARTIFACTS")
@@ -440,3 +447,4 @@ def test_browser_steers_a_highway_drive_with_a_slider(browser, tmp_path) -> None
         shot = tmp_path / "console-highway.png"
         browser.save_screenshot(str(shot))
         _artifact(shot)
+

@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
 
     scenario = get_scenario(args.scenario)
     if args.opponent is not None and not scenario.opponents:
-        raise ValueError(f"{scenario.name} always plays the built-in AI; --opponent is for grf-5v5")
+        raise ValueError(f"{scenario.name} has no choice of opponent; --opponent is for grf-5v5")
     if not 1 <= args.port <= 65535:
         raise ValueError(f"--port must be between 1 and 65535, got {args.port}")
     try:
