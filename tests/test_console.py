@@ -388,6 +388,10 @@ def test_browser_watches_and_steers_a_football_match(browser, football_console, 
     _wait(lambda: SINGLE.to_dict(match.env.style("team_0_player_0"))["area_x_front"] == 1.0, 10, "the toggle's style")
     time.sleep(2)  # past the page's hold on a clicked group: what it shows now is the server's style
     assert _checked(browser, "option-team_0-area_x_front") and not _checked(browser, "option-team_0-area_x-none")
+    shot = tmp_path / "console-football.png"
+    browser.save_screenshot(str(shot))
+    assert shot.stat().st_size > 10_000
+    _artifact(shot)
 
     # Bad instructions show their error while the match goes on.
     box.clear()
@@ -400,9 +404,8 @@ def test_browser_watches_and_steers_a_football_match(browser, football_console, 
     _wait(lambda: _step(browser) > step or _text(browser, "episode") != episode, 10, "the step counter rising")
     assert SINGLE.to_dict(match.env.style("team_0_player_0"))["area_y_left"] == 1.0
 
-    shot = tmp_path / "console-football.png"
+    shot = tmp_path / "console-football-errors.png"
     browser.save_screenshot(str(shot))
-    assert shot.stat().st_size > 10_000
     _artifact(shot)
 
     # A second tab watches the same match; closing it costs the match nothing.

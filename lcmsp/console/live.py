@@ -234,6 +234,8 @@ class LiveMatch:
         except BaseException as error:  # reported by start()
             self._failure = error
             self._ready.set()
+            if self.env is not None:
+                self.env.close()
             return
         hooks: list[Hook] = [self.pacer]
         hooks += [controls.InstructionHook(self.controllers[team], self._on_change(team)) for team in self.teams]
