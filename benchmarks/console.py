@@ -31,9 +31,12 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from websockets.sync.client import connect  # noqa: E402
+
 from envs.scenarios import get_scenario  # noqa: E402
 from lcmsp.console.app import serve  # noqa: E402
 from lcmsp.console.live import LiveConfig, LiveMatch  # noqa: E402
+from lcmsp.console.messages import Pause, SetSpeed  # noqa: E402
 from lcmsp.translator import make_translator  # noqa: E402
 from marl.play import Hook, play  # noqa: E402
 from marl.policy import load_policy  # noqa: E402
@@ -76,10 +79,8 @@ def alone(scenario, policy, seconds: float, seed: int) -> tuple[int, float]:
 class _Client:
     """A WebSocket client that reads everything it is sent, on a thread, like an open tab."""
 
-    def __init__(self, url: str) -> None:
-        from websockets.sync.client import connect
-
-        self.socket = connect(url, max_size=2 ** 22)
+    def __init__(self, socket) -> None:
+        self.socket = socket
         self.messages = 0
         self.styles: list[tuple[float, dict]] = []
         self._stop = False
@@ -105,14 +106,11 @@ class _Client:
 
     def close(self) -> None:
         self._stop = True
-        self.socket.close()
         self._thread.join(timeout=5)
 
 
 def _read_forever(url: str, count) -> None:
     """A tab in another process: read and parse every message until the server goes."""
-    from websockets.sync.client import connect
-
     with connect(url, max_size=2 ** 22) as socket:
         for text in socket:
             json.loads(text)
@@ -148,18 +146,17 @@ def main(argv: list[str] | None = None) -> int:
     received = spawn.Value("l", 0)
     tab = spawn.Process(target=_read_forever, args=(url, received), daemon=True)
     tab.start()
-    client = None
     try:
         alone_steps = alone_s = served_steps = served_s = 0.0
         print(f"{'round':>5}{'alone steps/s':>15}{'served steps/s':>16}{'messages/s':>12}")
         for round_ in range(args.rounds):
-            match.command(_pause(True))
+            match.command(Pause(True))
             steps, seconds = alone(scenario, policy, args.seconds, args.seed + 1000 * round_)
             alone_steps, alone_s = alone_steps + steps, alone_s + seconds
             before, messages, start = match.steps_played, received.value, time.perf_counter()
-            match.command(_pause(False))
+            match.command(Pause(False))
             time.sleep(args.seconds)
-            match.command(_pause(True))
+            match.command(Pause(True))
             seconds = time.perf_counter() - start
             served = match.steps_played - before
             served_steps, served_s = served_steps + served, served_s + seconds
@@ -167,26 +164,9 @@ def main(argv: list[str] | None = None) -> int:
                   f"{(received.value - messages) / seconds:>12.1f}")
         ratio = (served_steps / served_s) / (alone_steps / alone_s)
         tab.terminate()
-        client = _Client(url)
-
-        from lcmsp.console.messages import SetSpeed
-
-        match.command(SetSpeed(1.0))
-        match.command(_pause(False))
-        latencies, server_side = [], []
-        for text in INSTRUCTIONS[scenario.name]:
-            seen = len(client.styles)
-            sent = client.send({"type": "instruct", "text": text})
-            deadline = time.perf_counter() + 60
-            while len(client.styles) == seen and time.perf_counter() < deadline:
-                time.sleep(0.005)
-            arrived, event = client.styles[seen]
-            latencies.append((arrived - sent) * 1000.0)
-            server_side.append(event.get("latency_ms") or float("nan"))
-            print(f"  {text!r}: {latencies[-1]:.0f} ms to the client ({server_side[-1]:.0f} ms in the server)")
+        with connect(url, max_size=2 ** 22) as socket:
+            latencies = _instruction_latencies(match, _Client(socket), INSTRUCTIONS[scenario.name])
     finally:
-        if client is not None:
-            client.close()
         if tab.is_alive():
             tab.terminate()
         server.should_exit = True
@@ -197,10 +177,27 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _pause(paused: bool):
-    from lcmsp.console.messages import Pause
-
-    return Pause(paused)
+def _instruction_latencies(match: LiveMatch, client: _Client, instructions) -> list[float]:
+    """Milliseconds from sending each instruction to receiving the style event that applied it, at real time."""
+    match.command(SetSpeed(1.0))
+    match.command(Pause(False))
+    latencies = []
+    try:
+        for text in instructions:
+            seen = len(client.styles)
+            sent = client.send({"type": "instruct", "text": text})
+            deadline = time.perf_counter() + 60
+            while len(client.styles) == seen and time.perf_counter() < deadline:
+                time.sleep(0.005)
+            if len(client.styles) == seen:
+                raise RuntimeError(f"{text!r} was not applied within 60 s")
+            arrived, event = client.styles[seen]
+            latencies.append((arrived - sent) * 1000.0)
+            print(f"  {text!r}: {latencies[-1]:.0f} ms to the client ({event.get('latency_ms') or float('nan'):.0f} ms "
+                  "in the server)")
+    finally:
+        client.close()
+    return latencies
 
 
 if __name__ == "__main__":

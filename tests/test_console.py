@@ -22,7 +22,7 @@ from fastapi.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
 from envs.styles import get_spec
-from lcmsp.console.app import create_app, serve
+from lcmsp.console.app import LOOPBACK_NAMES, create_app, is_loopback, serve
 from lcmsp.console.live import LiveConfig, LiveMatch
 from lcmsp.console.messages import (MAX_INSTRUCTION_CHARS, Instruct, MessageError, Pause, Restart, SetSpeed,
                                     SetStyle, merge_style, parse_message)
@@ -266,9 +266,19 @@ def test_a_page_of_another_origin_cannot_connect(app_match) -> None:
         assert ws.receive_json()["type"] == "meta"
 
 
-def test_only_loopback_hosts_are_quiet() -> None:
-    from lcmsp.commands.serve import is_loopback
+def test_a_localhost_console_answers_loopback_names_only(app_match) -> None:
+    _, match = app_match
+    app = create_app(match, manage_match=False, allowed_hosts=LOOPBACK_NAMES)
+    for base in ("http://127.0.0.1:8000", "http://localhost:8000", "http://[::1]:8000"):
+        assert TestClient(app, base_url=base).get("/").status_code == 200, base
+    # A site that points its own name at 127.0.0.1 (DNS rebinding) is not answered.
+    client = TestClient(app, base_url="http://127.0.0.1:8000")
+    assert client.get("/", headers={"host": "evil.example:8000"}).status_code == 400
+    with client.websocket_connect("ws://127.0.0.1:8000/ws", headers={"origin": "http://127.0.0.1:8000"}) as ws:
+        assert ws.receive_json()["type"] == "meta"
 
+
+def test_only_loopback_hosts_are_quiet() -> None:
     assert [is_loopback(h) for h in ("127.0.0.1", "localhost", "::1", "127.0.0.2")] == [True] * 4
     assert [is_loopback(h) for h in ("0.0.0.0", "::", "192.168.1.20", "example.org")] == [False] * 4
 
@@ -365,7 +375,7 @@ def test_browser_watches_and_steers_a_football_match(browser, football_console, 
     from selenium.webdriver.common.by import By
     from selenium.webdriver.common.keys import Keys
 
-    match = football_console.match
+    match = football_console.server.config.app.state.match  # the app's own state, as the server runs it
     browser.get(football_console.url)
     _wait(lambda: _step(browser) > 0, what="the first frame")
     # The canvas is redrawn as the match goes on.

@@ -9,7 +9,6 @@ and its instruction boxes, sliders and toggles change the running episode's styl
 from __future__ import annotations
 
 import argparse
-import ipaddress
 import sys
 
 HELP = "serve the live coach console: watch a policy play in the browser and steer it with instructions"
@@ -32,19 +31,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--speed", default="1", help="starting speed, a multiple of real time or 'max'")
 
 
-def is_loopback(host: str) -> bool:
-    """Whether ``host`` only accepts connections from this machine."""
-    if host == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return False
-
-
 def run(args: argparse.Namespace) -> int:
     from envs.scenarios import get_scenario
-    from lcmsp.console.app import serve
+    from lcmsp.console.app import is_loopback, serve
     from lcmsp.console.live import LiveConfig, LiveMatch
     from lcmsp.console.messages import MessageError, parse_speed
     from lcmsp.translator import make_translator

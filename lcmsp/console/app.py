@@ -12,7 +12,10 @@ What is served is an explicit whitelist (``/``, ``/console.js``,
 ``/console.css``, read from this package when the app is made); there are no
 path parameters and no static-directory mount, so no other file on the machine
 is reachable. The WebSocket refuses pages of another origin, so a web site open
-in the same browser cannot steer the match.
+in the same browser cannot steer the match, and a server bound to localhost
+answers only requests addressed to a loopback name (a site that rebinds its own
+name to 127.0.0.1 gets a 400). A tab too slow to take a frame within
+:data:`SEND_TIMEOUT_S` is disconnected.
 
 Each tab's connection has a sender task that sends the match's latest frame
 (at most :data:`FRAMES_PER_SECOND` a second; a slow tab just skips frames) and
@@ -26,12 +29,14 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import ipaddress
 import logging
 from importlib import resources
 from urllib.parse import urlsplit
 
 from fastapi import FastAPI, WebSocket
 from fastapi.responses import Response
+from starlette.middleware.trustedhost import TrustedHostMiddleware
 
 from lcmsp.console.live import LiveMatch
 from lcmsp.console.messages import MessageError, parse_message
@@ -46,6 +51,10 @@ STATIC_FILES = {
     "/console.css": ("console.css", "text/css; charset=utf-8"),
 }
 """Route -> (file of ``lcmsp/console/static``, media type): everything the app serves over HTTP."""
+SEND_TIMEOUT_S = 10.0
+"""A tab that has not taken a message for this long is disconnected."""
+LOOPBACK_NAMES = ("127.0.0.1", "localhost", "::1", "[::1]")
+"""The Host names a localhost-bound console answers."""
 _HEADERS = {
     "Cache-Control": "no-store",
     "X-Content-Type-Options": "nosniff",
@@ -53,10 +62,11 @@ _HEADERS = {
 }
 
 
-def create_app(match: LiveMatch, *, manage_match: bool = True):
+def create_app(match: LiveMatch, *, manage_match: bool = True, allowed_hosts: tuple[str, ...] | None = None):
     """The FastAPI app of ``match``; with ``manage_match`` the app starts and stops it with the server.
 
-    ``app.state.match`` is the match (tests read the env's style through it).
+    ``allowed_hosts``: the Host names it answers (None: any). ``app.state.match`` is the match
+    (tests read the env's style through it).
     """
     static = resources.files("lcmsp.console") / "static"
     pages = {route: (static.joinpath(name).read_bytes(), media) for route, (name, media) in STATIC_FILES.items()}
@@ -73,6 +83,8 @@ def create_app(match: LiveMatch, *, manage_match: bool = True):
 
     app = FastAPI(title="lcmsp coach console", docs_url=None, redoc_url=None, openapi_url=None, lifespan=lifespan)
     app.state.match = match
+    if allowed_hosts is not None:
+        app.add_middleware(TrustedHostMiddleware, allowed_hosts=list(allowed_hosts))
 
     def page(route: str):
         body, media = pages[route]
@@ -127,27 +139,43 @@ async def _send_loop(websocket, match: LiveMatch, replies: asyncio.Queue) -> Non
         while True:
             try:
                 reply = await asyncio.wait_for(replies.get(), timeout=1.0 / FRAMES_PER_SECOND)
-                await websocket.send_json(reply)
-                continue
             except asyncio.TimeoutError:
-                pass
+                reply = None
+            if reply is not None:
+                await asyncio.wait_for(websocket.send_json(reply), SEND_TIMEOUT_S)
+                continue
             for event in match.events_since(event_seq):
-                await websocket.send_json(event)
+                await asyncio.wait_for(websocket.send_json(event), SEND_TIMEOUT_S)
                 event_seq = event["seq"]
             seq, text = match.frame_text()
             if seq != frame_seq and text != "null":
-                await websocket.send_text(text)
+                await asyncio.wait_for(websocket.send_text(text), SEND_TIMEOUT_S)
                 frame_seq = seq
     except asyncio.CancelledError:
         raise
+    except asyncio.TimeoutError:
+        _log.warning("a console tab took no message for %.0f s; disconnecting it", SEND_TIMEOUT_S)
+        with contextlib.suppress(Exception):
+            await websocket.close(code=1008, reason="too slow")
     except Exception as error:  # the tab went away mid-send: nothing to do but stop sending
         _log.debug("console client gone: %s", error)
+
+
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` only accepts connections from this machine."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
 
 
 def serve(match: LiveMatch, host: str = "127.0.0.1", port: int = 8000, log_level: str = "warning"):
     """A uvicorn server for ``match`` (not started): ``server.run()`` blocks, ``server.should_exit = True`` stops it."""
     import uvicorn
 
-    config = uvicorn.Config(create_app(match), host=host, port=port, log_level=log_level, ws="websockets-sansio",
+    app = create_app(match, allowed_hosts=LOOPBACK_NAMES if is_loopback(host) else None)
+    config = uvicorn.Config(app, host=host, port=port, log_level=log_level, ws="websockets-sansio",
                             lifespan="on")
     return uvicorn.Server(config)
