@@ -32,6 +32,7 @@ import contextlib
 import ipaddress
 import logging
 from importlib import resources
+from typing import TYPE_CHECKING
 from urllib.parse import urlsplit
 
 from fastapi import FastAPI, WebSocket
@@ -40,6 +41,9 @@ from starlette.middleware.trustedhost import TrustedHostMiddleware
 
 from lcmsp.console.live import LiveMatch
 from lcmsp.console.messages import MessageError, parse_message
+
+if TYPE_CHECKING:
+    import uvicorn
 
 _log = logging.getLogger(__name__)
 
@@ -62,7 +66,8 @@ _HEADERS = {
 }
 
 
-def create_app(match: LiveMatch, *, manage_match: bool = True, allowed_hosts: tuple[str, ...] | None = None):
+def create_app(match: LiveMatch, *, manage_match: bool = True,
+               allowed_hosts: tuple[str, ...] | None = None) -> FastAPI:
     """The FastAPI app of ``match``; with ``manage_match`` the app starts and stops it with the server.
 
     ``allowed_hosts``: the Host names it answers (None: any). ``app.state.match`` is the match
@@ -131,11 +136,15 @@ def _same_origin(origin: str | None, host: str | None) -> bool:
     return host is not None and urlsplit(origin).netloc == host
 
 
-async def _send_loop(websocket, match: LiveMatch, replies: asyncio.Queue) -> None:
+async def _send_loop(websocket: WebSocket, match: LiveMatch, replies: asyncio.Queue) -> None:
     """Send the match's meta once, then new events and the latest frame; stop when the tab has gone."""
     try:
         await websocket.send_json(match.meta)
+        # The log's tail comes first, marked as history so that the page logs it without raising old errors.
         event_seq, frame_seq = 0, -1
+        for event in match.events_since(0):
+            await asyncio.wait_for(websocket.send_json({**event, "history": True}), SEND_TIMEOUT_S)
+            event_seq = event["seq"]
         while True:
             try:
                 reply = await asyncio.wait_for(replies.get(), timeout=1.0 / FRAMES_PER_SECOND)
@@ -171,7 +180,7 @@ def is_loopback(host: str) -> bool:
         return False
 
 
-def serve(match: LiveMatch, host: str = "127.0.0.1", port: int = 8000, log_level: str = "warning"):
+def serve(match: LiveMatch, host: str = "127.0.0.1", port: int = 8000, log_level: str = "warning") -> "uvicorn.Server":
     """A uvicorn server for ``match`` (not started): ``server.run()`` blocks, ``server.should_exit = True`` stops it."""
     import uvicorn
 

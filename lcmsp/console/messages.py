@@ -20,6 +20,8 @@ import math
 from dataclasses import dataclass
 from typing import Any, Sequence, Union
 
+import numpy as np
+
 from envs.styles import StyleKind, StyleSpec
 
 MAX_MESSAGE_CHARS = 8192
@@ -157,7 +159,7 @@ def parse_speed(value: Any) -> float | None:
     return float(value)
 
 
-def merge_style(spec: StyleSpec, style: Any, values: dict[str, float]):
+def merge_style(spec: StyleSpec, style: np.ndarray, values: dict[str, float]) -> np.ndarray:
     """``style`` with ``values`` set; an option switched on switches off the others of its exclusive group."""
     merged = spec.validate(style).copy()
     for name, value in values.items():

@@ -202,9 +202,11 @@ function showMetrics(team, state) {
     row.append(el("td", {}, indicator.label), el("td", {}, `${(value * indicator.scale).toFixed(2)} ${indicator.unit}`));
     table.appendChild(row);
   }
+  // The server reads the metrics a few times a second; frames in between repeat them.
+  const key = JSON.stringify(state.metrics);
   const last = view.history[view.history.length - 1];
-  if (!last || last.metrics !== state.metrics) {
-    view.history.push({ metrics: state.metrics });
+  if (!last || last.key !== key) {
+    view.history.push({ key, metrics: state.metrics });
     if (view.history.length > CHART_POINTS) view.history.shift();
   }
   drawChart(view, [...active].slice(0, SERIES_COLOURS.length));
@@ -330,7 +332,7 @@ function logStyle(event) {
   const what = event.instruction ? `"${event.instruction}"` : `${event.source} style`;
   const latency = event.latency_ms != null ? `, ${event.latency_ms} ms` : "";
   logLine(`episode ${event.episode}, step ${event.step}: ${event.team} ${what} (${event.source}${latency})`);
-  if (event.instruction && errorBox(event.team)) errorBox(event.team).textContent = "";
+  if (event.instruction && !event.history) errorBox(event.team).textContent = "";
   if (event.translator) showTranslation(event);
 }
 
@@ -349,7 +351,7 @@ function showTranslation(event) {
 }
 
 function showError(message) {
-  errorBox(message.team).textContent = message.message;
+  if (!message.history) errorBox(message.team).textContent = message.message;
   if (message.seq !== undefined) logLine(`step ${message.step}: ${message.message}`, "error");
 }
 
