@@ -23,7 +23,7 @@ from starlette.websockets import WebSocketDisconnect
 
 from envs.styles import get_spec
 from lcmsp.console.app import LOOPBACK_NAMES, create_app, is_loopback, serve
-from lcmsp.console.live import LiveConfig, LiveMatch
+from lcmsp.console.live import MAX_PENDING_INSTRUCTIONS, LiveConfig, LiveMatch
 from lcmsp.console.messages import (MAX_INSTRUCTION_CHARS, Instruct, MessageError, Pause, Restart, SetSpeed,
                                     SetStyle, merge_style, parse_message)
 from lcmsp.dtp.translator import DTPTranslator
@@ -221,6 +221,32 @@ def test_an_llm_error_keeps_the_style_and_the_match_running(app_match, llm) -> N
         assert event["translator"] == "dtp" and event["latency_ms"] > 0
         style = _env_style(match)
         assert (style["area_x_front"], style["area_y_right"], style["move_run"], style["area_y_left"]) == (1, 1, 1, 0)
+
+
+def test_a_team_may_have_only_a_few_instructions_waiting(tmp_path) -> None:
+    answering = threading.Event()
+
+    def held_reply(body: dict) -> str:
+        assert answering.wait(30), "the test never released the LLM server"
+        return _TABLES["Go forward and run down the right."]
+
+    with LoopbackLLMServer(held_reply) as server:
+        translator = DTPTranslator.from_options("grf-single-player", llm=f"openai:m@{server.base_url},retries=0",
+                                                cache_dir=tmp_path)
+        match = LiveMatch("grf-single-player", load_policy("random", "grf-single-player", seed=0), translator,
+                          LiveConfig(speed=4.0))
+        with TestClient(create_app(match)) as client, client.websocket_connect("/ws") as ws:
+            ws.receive_json()
+            for n in range(MAX_PENDING_INSTRUCTIONS + 1):
+                ws.send_text(json.dumps({"type": "instruct", "text": f"Instruction number {n}."}))
+            error = _until(ws, lambda m: m["type"] == "error")
+            assert error["team"] == "team_0" and "still being translated" in error["message"]
+            answering.set()
+            applied = [_until(ws, lambda m: m["type"] == "style")["instruction"] for _ in range(MAX_PENDING_INSTRUCTIONS)]
+            assert applied == [f"Instruction number {n}." for n in range(MAX_PENDING_INSTRUCTIONS)]
+            # Once applied, the team may send again.
+            ws.send_text(json.dumps({"type": "instruct", "text": "Go forward and run down the right."}))
+            assert _until(ws, lambda m: m["type"] in ("style", "error"))["type"] == "style"
 
 
 def test_pause_resume_speed_and_restart(app_match) -> None:

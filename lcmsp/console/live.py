@@ -31,8 +31,8 @@ from typing import Any, Callable, Mapping
 
 from envs.scenarios import Scenario, get_scenario
 from lcmsp import instruct as controls
-from lcmsp.console.messages import (MAX_INSTRUCTION_CHARS, SPEEDS, UNPACED, Command, Instruct, Pause, Restart,
-                                    SetSpeed, SetStyle, merge_style)
+from lcmsp.console.messages import (MAX_INSTRUCTION_CHARS, SPEEDS, UNPACED, Command, Instruct, MessageError, Pause,
+                                    Restart, SetSpeed, SetStyle, merge_style)
 from lcmsp.console.scene import scene_reader
 from lcmsp.translator import Translator, style_to_degrees
 from marl.play import Hook, play
@@ -43,6 +43,8 @@ STEPS_PER_SECOND = 10
 """Real time: one step of either family is 100 ms of game or traffic time."""
 EVENT_HISTORY = 200
 """Events a newly opened tab is sent (the log's tail)."""
+MAX_PENDING_INSTRUCTIONS = 3
+"""Instructions a team may have waiting for the translator (an LLM takes seconds each)."""
 METRICS_EVERY_S = 0.25
 """The live metrics are read at most this often (reading them costs the loop)."""
 
@@ -186,7 +188,11 @@ class LiveMatch:
 
     # ------------------------------------------------------------------ commands (any thread)
     def command(self, command: Command) -> None:
-        """Carry out a validated command: speed, pause and restart now, styles between two steps."""
+        """Carry out a validated command: speed, pause and restart now, styles between two steps.
+
+        A :class:`MessageError` refuses an instruction while the team has
+        :data:`MAX_PENDING_INSTRUCTIONS` waiting for the translator.
+        """
         if isinstance(command, SetSpeed):
             self.pacer.set_speed(command.speed)
         elif isinstance(command, Pause):
@@ -195,6 +201,9 @@ class LiveMatch:
             self.pacer.restart()
         elif isinstance(command, Instruct):
             with self._lock:
+                if len(self._submitted[command.team]) >= MAX_PENDING_INSTRUCTIONS:
+                    raise MessageError(f"{MAX_PENDING_INSTRUCTIONS} instructions for {command.team} are still being "
+                                       "translated; send the next when they are applied", command.team)
                 self._submitted[command.team].append((command.text, time.perf_counter()))
             self.controllers[command.team].submit(command.text, command.team)
         elif isinstance(command, SetStyle):
