@@ -1,6 +1,6 @@
 """The coach console's cost: its step rate with a client attached, and how fast an instruction takes effect.
 
-    .venv/bin/python benchmarks/console.py [--scenario grf-single-player] [--policy PATH|random] [--seconds 8] [--rounds 3]
+    .venv/bin/python benchmarks/console.py [--scenario grf-single-player] [--policy PATH|random] [--seconds 5] [--rounds 6]
 
 Step rate: the env and the policy alone, played by ``marl.play.play`` with no
 hook at unlimited speed, against the same env version and policy served by
@@ -122,8 +122,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="grf-single-player", choices=sorted(INSTRUCTIONS))
     parser.add_argument("--policy", default=None, help="checkpoint or 'random' (default: the shipped policy)")
-    parser.add_argument("--seconds", type=float, default=8.0, help="timed seconds per round and side")
-    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--seconds", type=float, default=5.0, help="timed seconds per round and side")
+    parser.add_argument("--rounds", type=int, default=6)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
 
