@@ -60,7 +60,7 @@ class HighwayAdapter:
     state_dim = None
     teams = ("ego",)
 
-    def __init__(self, scenario: Scenario | str = "highway", env_version: int = 0, **env_kwargs) -> None:
+    def __init__(self, scenario: Scenario | str, env_version: int = 0, **env_kwargs) -> None:
         self.scenario = get_scenario(scenario)
         self.env = self.scenario.make_env(env_version, **env_kwargs)
         self.n_actions = self.scenario.n_actions

@@ -13,7 +13,7 @@ training goes on.
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Callable, Mapping
 
 import numpy as np
@@ -179,12 +179,6 @@ class Collector:
 
 def _batch_of(parts: list[dict]) -> Batch:
     """One batch of the workers' flat arrays (an empty one when no worker answered)."""
-    names = ("obs", "style", "mask", "agent_ids", "actions", "old_log_probs", "old_values", "advantages", "returns",
-             "state")
-    values = {}
-    for name in names:
-        if not parts or parts[0][name] is None:
-            values[name] = None if name == "state" else torch.zeros(0)
-        else:
-            values[name] = torch.as_tensor(np.concatenate([p[name] for p in parts]))
-    return Batch(**values)
+    if not parts:
+        return Batch(**{f.name: None if f.name == "state" else torch.zeros(0) for f in fields(Batch)})
+    return Batch.concat([Batch.from_arrays(part) for part in parts])

@@ -22,6 +22,7 @@ errors. With one term every quantity is the scalar critic's.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+from typing import Any, Mapping
 
 import numpy as np
 import torch
@@ -78,6 +79,12 @@ class Batch:
     def select(self, index: torch.Tensor) -> "Batch":
         return Batch(**{f.name: (None if getattr(self, f.name) is None else getattr(self, f.name)[index])
                         for f in fields(self)})
+
+    @staticmethod
+    def from_arrays(arrays: Mapping[str, Any]) -> "Batch":
+        """A batch of numpy arrays (a worker's chunk), one per field; ``state`` may be None."""
+        return Batch(**{f.name: (None if arrays[f.name] is None else torch.as_tensor(arrays[f.name]))
+                        for f in fields(Batch)})
 
     @staticmethod
     def concat(batches: list["Batch"]) -> "Batch":
