@@ -25,7 +25,8 @@ def add_dtp_options(parser: argparse.ArgumentParser | argparse._ArgumentGroup, *
 
 
 def add_scenario_option(parser: argparse.ArgumentParser | argparse._ArgumentGroup, **kwargs) -> None:
-    """``--scenario``, one of the registered scenarios (``envs.scenarios``)."""
+    """``--scenario``, a registered scenario's name (``envs.scenarios``); the command checks it, so an unknown
+    name gets the registry's sentence and exit code 2."""
     from envs.scenarios import scenario_names
 
-    parser.add_argument("--scenario", choices=scenario_names(), **kwargs)
+    parser.add_argument("--scenario", metavar="SCENARIO", help=f"one of {', '.join(scenario_names())}", **kwargs)
