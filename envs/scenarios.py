@@ -358,7 +358,12 @@ _SMALL_SHARED = {
     "move_run": _option("run_ratio", "run ratio", "%", _PERCENT),
     "move_dribble": _option("dribble_ratio", "dribble ratio", "%", _PERCENT),
 }
-_FOOTBALL_SUBJECT = "players in a football match"
+FOOTBALL_FIELDS: Mapping[str, Any] = MappingProxyType({
+    "stats_reader": football_stats, "mark_reader": football_mark, "since_reader": football_since,
+    "metrics_reader": football_metrics, "subject": "players in a football match", "builtin_opponent": True,
+    "render_width_kwarg": "render_width",
+})
+"""The ``Scenario`` fields every GRF scenario shares (its env is a ``FootballStyleEnv``); ``**`` them in."""
 
 HIGHWAY_SCENARIO = register_scenario(Scenario(
     name="highway", spec=HIGHWAY, versions=(0, 1), env_factory=_highway_env, learner_team="ego", n_actions=5,
@@ -399,18 +404,15 @@ SINGLE_PLAYER_SCENARIO = register_scenario(Scenario(
         **{f"area_y_{a}": _option("mean_y", "mean y") for a in ("left", "centre", "right")},
         **_SMALL_SHARED,
     },
-    stats_reader=football_stats, mark_reader=football_mark, since_reader=football_since,
-    metrics_reader=football_metrics, criteria=football_criteria,
+    **FOOTBALL_FIELDS, criteria=football_criteria,
     description=(
         "The policy plays Google Research Football, in a drill where our side has a single outfield player "
         "against an opposing side that acts on its own. The ball starts somewhere random on the pitch with "
         "our player near it. A drill lasts at most 400 steps (40 seconds of play) and stops when a goal is scored."
     ),
-    subject=_FOOTBALL_SUBJECT,
     combination_sets={"navigate": ("area_x", "area_y", "move_type"), "shot": ("shot_type", "move_type")},
     # Styles the shipped policy follows (move type, the wings and centre) and, last, one it does not
     # (the back third), as measured in docs/results.md.
-    builtin_opponent=True, render_width_kwarg="render_width",
     demo=DemoSetup(("normal-031", "normal-016", "normal-028", "normal-034"), ("goals", "shots", "mean_x", "mean_y")),
     max_steps=400,
 ))
@@ -424,17 +426,14 @@ TWO_PLAYER_SCENARIO = register_scenario(Scenario(
         **{f"formation_{k}": _option("mean_x", "team mean x") for k in ("retreat", "balanced", "press")},
         **_SMALL_SHARED,
     },
-    stats_reader=football_stats, mark_reader=football_mark, since_reader=football_since,
-    metrics_reader=football_metrics, criteria=football_criteria,
+    **FOOTBALL_FIELDS, criteria=football_criteria,
     description=(
         "The policy plays Google Research Football, in a drill where our side has two outfield players "
         "against an opposing side that acts on its own. The ball starts somewhere random on the pitch with "
         "one of our players near it. A drill lasts at most 400 steps (40 seconds of play) and stops when a "
         "goal is scored."
     ),
-    subject=_FOOTBALL_SUBJECT,
     combination_sets={"ball-control": ("formation_type", "pass", "hold_ball"), "shot": ("shot_type", "move_type")},
-    builtin_opponent=True, render_width_kwarg="render_width",
     demo=DemoSetup(("normal-025", "normal-010", "normal-043", "normal-019"),
                    ("goals", "shots", "passes", "hold_ball", "mean_x")),
     max_steps=400,
@@ -460,16 +459,14 @@ FIVE_V_FIVE_SCENARIO = register_scenario(Scenario(
         "move_dribble": Indicator("dribble_ratio", "dribble ratio"),
         "move_sprint": Indicator("sprint_ratio", "sprint ratio"),
     },
-    stats_reader=football_stats, mark_reader=football_mark, since_reader=football_since,
-    metrics_reader=football_metrics,
+    **FOOTBALL_FIELDS,
     description=(
         "The policy plays a whole five-a-side match of Google Research Football: each team has a goalkeeper "
         "and four outfield players, and the normal laws apply (offside, throw-ins, corners, fouls and cards). "
         "The policy moves our four outfield players; our goalkeeper is handled by something else. "
         "A match runs for 3000 steps."
     ),
-    subject=_FOOTBALL_SUBJECT, tactics=TACTICS, opponents=("builtin_ai", "policy"), self_play=True,
-    max_steps=3000, builtin_opponent=True, render_width_kwarg="render_width",
+    tactics=TACTICS, opponents=("builtin_ai", "policy"), self_play=True, max_steps=3000,
 ))
 
 BUILTIN = MappingProxyType({s.name: s for s in (HIGHWAY_SCENARIO, SINGLE_PLAYER_SCENARIO, TWO_PLAYER_SCENARIO,

@@ -74,11 +74,10 @@ SCENARIO = scenarios.Scenario(
                                          needed=0.5),
         "wing_right": scenarios.Indicator("mean_y", "mean y", response_metric=scenarios.MEETS, needed=0.5),
     },
-    stats_reader=scenarios.football_stats, mark_reader=scenarios.football_mark,
-    since_reader=scenarios.football_since, metrics_reader=scenarios.football_metrics, criteria=criteria,
+    **{**scenarios.FOOTBALL_FIELDS, "subject": "a football attacker"}, criteria=criteria,
     description=("The policy plays a Google Research Football drill: one attacker near the ball against a "
                  "defender and a goalkeeper, at most 200 steps (20 seconds), ending at the first goal."),
-    subject="a football attacker", builtin_opponent=True, render_width_kwarg="render_width", max_steps=200,
+    max_steps=200,
 )
 
 
