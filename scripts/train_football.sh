@@ -9,6 +9,9 @@
 # updates, the per-term critic, half of the episodes on evaluation-like styles and, for the shot styles,
 # half of their episodes starting in the attacking part of the pitch (ATTACK_START, a curriculum: lower it
 # on --resume to anneal to the paper's starts; docs/training.md).
+# Each reward term's advantage is standardised on its own before the sum (ADV_NORM=per_term, as for
+# highway v1, docs/training.md); ADV_NORM=sum is the setting of the 2026-12-15/17 v1 runs, needed to
+# --resume them (checkpoints/grf-single-player-v1, checkpoints/grf-two-player-v1).
 # ENV_VERSION=0 gives the recipe of the v0 policies (gamma 0.99, entropy 0.01, scalar critic).
 # 5v5 v1 (the lead-change win term, docs/football.md) trains with gamma 0.999, the per-term critic and half
 # of the episodes on evaluation-like styles, in self-play against a snapshot pool and the built-in AI
@@ -24,10 +27,11 @@ if [ "$VERSION" = 0 ]; then
 elif [ "$SCENARIO" = grf-5v5 ]; then
   # 3,000-step matches: gamma 0.999 (the paper's; a 1,000-step horizon) with the lead-change win term of v1.
   RECIPE=(--ppo.gamma 0.999 --ppo.entropy_coef 0.02 --ppo.entropy_coef_final 0.01 --ppo.entropy_anneal_updates 300
-          --critic.per_term true --styles.eval_share 0.5)
+          --critic.per_term true --critic.advantage_norm "${ADV_NORM:-per_term}" --styles.eval_share 0.5)
 else
   RECIPE=(--ppo.gamma 0.995 --ppo.entropy_coef 0.02 --ppo.entropy_coef_final 0.01 --ppo.entropy_anneal_updates 300
-          --critic.per_term true --styles.eval_share 0.5 --styles.attack_start_share "${ATTACK_START:-0.5}")
+          --critic.per_term true --critic.advantage_norm "${ADV_NORM:-per_term}" --styles.eval_share 0.5
+          --styles.attack_start_share "${ATTACK_START:-0.5}")
 fi
 exec .venv/bin/lcmsp train --scenario "$SCENARIO" --env_version "$VERSION" --run-dir "$RUN_DIR" --seed "${SEED:-0}" \
   --updates "${UPDATES:-400}" --checkpoint_every 5 --rollout.num_workers "${WORKERS:-2}" \
