@@ -3,6 +3,7 @@
     .venv/bin/python scripts/train_talar.py                           # fine-tune all three, into baselines/talar/models/
     .venv/bin/python scripts/train_talar.py --seeds 0,1,2 --results /tmp/talar.jsonl --no-save   # the docs' tables
     .venv/bin/python scripts/train_talar.py --frozen --pooling pooler --seeds 0,1,2 --no-save    # the paper's frozen TALAR
+    .venv/bin/python scripts/train_talar.py --best-epoch --seeds 0,1,2 --no-save   # no weight average (2026-12-16 recipe)
     .venv/bin/python scripts/train_talar.py --scenario highway --encoder-path /models/bert-base-uncased --out /tmp/talar
 
 Runs on the CPU. Each seed sets both the split (which instructions are held
@@ -16,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -62,6 +64,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--encoder-path", default=None, help="a local BERT folder (default: packaged MiniLM)")
     parser.add_argument("--pooling", default="mean", choices=("pooler", "mean"))
     parser.add_argument("--frozen", action="store_true", help="train the heads alone on the frozen encoder")
+    parser.add_argument("--best-epoch", action="store_true",
+                        help="fine-tune keeping the epoch with the best validation loss, not the weight average")
     parser.add_argument("--seeds", type=_seeds, default=[0], help="comma-separated seeds (default 0)")
     parser.add_argument("--results", type=Path, default=None, help="append one JSON line per run to this file")
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads")
@@ -79,10 +83,13 @@ def main(argv: list[str] | None = None) -> int:
             config = TrainConfig(seed=seed, split_seed=seed, encoder=encoder.config)
             if args.frozen:
                 config.finetune = None
+            elif args.best_epoch:
+                config.finetune = replace(config.finetune, max_epochs=10, average_from=None)
             result = train_talar(scenario, config, cache=cache)
             run = {
                 "scenario": scenario, "seed": seed, "pooling": args.pooling,
                 "encoder": "frozen" if args.frozen else "fine-tuned", "epochs": result.epochs,
+                "kept": "best epoch" if args.frozen or args.best_epoch else "weight average",
                 "best_val_loss": round(result.best_val_loss, 4), "seconds": round(result.seconds, 1),
                 "test": result.test.to_json(), "majority_test_total": round(result.majority_test.accuracy(), 4),
             }

@@ -174,11 +174,18 @@ def test_make_translator_reports_bad_options():
 
 @pytest.fixture(scope="module")
 def tiny_finetune(encoder):
-    """A seconds-long fine-tuning run: set-1 of highway, one epoch, adapters on the top block only."""
+    """A seconds-long fine-tuning run: set-1 of highway, two epochs averaged, adapters on the top block only."""
     enc, _ = encoder
     records = [r for r in load_instructions("highway") if r.set == "set-1" and r.type != UNSEEN]
-    config = TrainConfig(finetune=FinetuneConfig(lora=LoraSettings(rank=4, layers=(5,)), max_epochs=1, patience=1))
+    lora = LoraSettings(rank=4, layers=(5,))
+    config = TrainConfig(finetune=FinetuneConfig(lora=lora, max_epochs=2, patience=2, average_from=1))
     return train_talar("highway", config, records=records, cache=EmbeddingCache(enc)), records
+
+
+def test_weight_average_must_start_within_the_epochs():
+    with pytest.raises(ValueError, match=r"average_from is 5: give an epoch from 1 to max_epochs \(3\)"):
+        FinetuneConfig(max_epochs=3, average_from=5)
+    assert FinetuneConfig(max_epochs=3, average_from=None).average_from is None  # best single epoch instead
 
 
 def test_finetuning_trains_adapters_only_and_leaves_the_packaged_encoder_alone(tiny_finetune, encoder):

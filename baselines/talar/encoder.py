@@ -157,7 +157,8 @@ class SentenceEncoder:
         """
         states = []
         was_training = self.model.training
-        self.model.eval()
+        if was_training:  # toggling walks every submodule: a few ms per call, so only when needed
+            self.model.eval()
         for start in range(0, len(texts), self.config.batch_size):
             tokens, _ = self.tokenize(texts[start:start + self.config.batch_size])
             with self._torch.no_grad():
@@ -191,13 +192,15 @@ class SentenceEncoder:
         outputs: list[np.ndarray] = []
         truncated: list[bool] = []
         was_training = self.model.training
-        self.model.eval()
+        if was_training:  # toggling walks every submodule: a few ms per call, so only when needed
+            self.model.eval()
         for start in range(0, len(texts), self.config.batch_size):
             tokens, cut = self.tokenize(texts[start:start + self.config.batch_size])
             truncated.extend(cut)
             with self._torch.inference_mode():
                 outputs.append(self.pool(tokens).float().cpu().numpy())
-        self.model.train(was_training)
+        if was_training:
+            self.model.train()
         if not outputs:
             return np.zeros((0, self.dim), dtype=np.float32), []
         return np.concatenate(outputs).astype(np.float32), truncated

@@ -124,9 +124,12 @@ class TalarHeads(nn.Module):
     def predict(self, pooled: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Chosen class (n, heads) and its probability (n, heads), in eval mode."""
         was_training = self.training
-        self.eval()
-        logits = self.forward(torch.as_tensor(pooled, dtype=torch.float32))
-        self.train(was_training)
+        if was_training:
+            self.eval()
+        with torch.no_grad():
+            logits = self.forward(torch.as_tensor(pooled, dtype=torch.float32))
+        if was_training:
+            self.train()
         probs = [torch.softmax(l, dim=-1) for l in logits]
         classes = torch.stack([p.argmax(dim=-1) for p in probs], dim=1)
         confidence = torch.stack([p.max(dim=-1).values for p in probs], dim=1)

@@ -6,8 +6,9 @@ training share for early stopping on its loss. Two variants:
 
 * **fine-tuned** (the default, as the paper trains it): the heads are first fitted on the
   frozen encoder's outputs, then the encoder's LoRA adapters and the heads are
-  trained together for a few epochs, keeping the epoch with the best
-  validation loss;
+  trained together for a fixed number of epochs, and the model kept is the
+  average of their weights over the later epochs (or, as an option, the single
+  epoch with the best validation loss, early-stopped);
 * **frozen** (``TrainConfig.finetune = None``): every instruction is encoded once
   and only the heads are trained, on cached encoder outputs.
 """
@@ -39,10 +40,14 @@ class FinetuneConfig:
 
     lora: LoraSettings = field(default_factory=LoraSettings)
     """Where the adapters sit and their rank."""
-    max_epochs: int = 10
+    max_epochs: int = 14
     """Upper bound on passes over the training set."""
     patience: int = 3
-    """Epochs without a better validation loss before stopping."""
+    """Epochs without a better validation loss before stopping (only without ``average_from``)."""
+    average_from: int | None = 4
+    """First epoch of the weight average (stochastic weight averaging, Izmailov et al. 2018): the model
+    kept is the mean of the adapters and heads after each epoch from this one to ``max_epochs``, a fixed
+    schedule. None keeps the single epoch with the best validation loss instead, early-stopped."""
     encoder_lr: float = 2e-3
     """AdamW learning rate of the adapters."""
     heads_lr: float = 2e-3
@@ -53,6 +58,11 @@ class FinetuneConfig:
     """AdamW weight decay of adapters and heads."""
     batch_size: int = 32
     """Instructions per gradient step (batched by similar length, to pad little)."""
+
+    def __post_init__(self) -> None:
+        if self.average_from is not None and not 1 <= self.average_from <= self.max_epochs:
+            raise ValueError(f"finetune.average_from is {self.average_from}: give an epoch from 1 to "
+                             f"max_epochs ({self.max_epochs}), or None to keep the best single epoch")
 
 
 @dataclass
@@ -255,9 +265,12 @@ def finetune(
     train_texts: Sequence[str], train_y: np.ndarray, val_texts: Sequence[str], val_y: np.ndarray,
     config: TrainConfig,
 ) -> tuple[int, float]:
-    """AdamW on adapters and heads together, early-stopped on validation loss; keeps the best epoch.
+    """AdamW on adapters and heads together; keeps their weight average, or the best epoch.
 
-    Returns the number of epochs run and the best validation loss.
+    With ``average_from`` set, every epoch up to ``max_epochs`` runs and the weights kept are the
+    mean of those after epochs ``average_from`` to ``max_epochs``. Without it, training stops when
+    the validation loss has not fallen for ``patience`` epochs and the best epoch is kept.
+    Returns the number of epochs run and the kept model's validation loss.
     """
     settings = config.finetune
     assert settings is not None
@@ -268,6 +281,7 @@ def finetune(
     train_states = encoder.hidden_below(list(train_texts), below)
     val_states = encoder.hidden_below(list(val_texts), below) if len(val_texts) else train_states
     adapter_params = encoder.start_finetuning(settings.lora)
+    trained = list(adapter_params) + list(heads_module.parameters())
     optimiser = torch.optim.AdamW(
         [{"params": adapter_params, "lr": settings.encoder_lr},
          {"params": list(heads_module.parameters()), "lr": settings.heads_lr}],
@@ -284,8 +298,12 @@ def finetune(
             pooled = torch.cat([encoder.pool_from(val_states[i:i + 64], below) for i in range(0, len(val_states), 64)])
             return _mean_loss(heads_module(pooled), vy).item()
 
+    def snapshot() -> tuple[dict, dict]:
+        return encoder.adapter_state(), {k: v.clone() for k, v in heads_module.state_dict().items()}
+
     best_loss, since_best, epoch = validation_loss(), 0, 0
-    best = (encoder.adapter_state(), {k: v.clone() for k, v in heads_module.state_dict().items()})
+    best = snapshot()
+    average: list[torch.Tensor] = []
     for epoch in range(1, settings.max_epochs + 1):
         encoder.model.train()
         heads_module.train()
@@ -295,14 +313,24 @@ def finetune(
             optimiser.zero_grad()
             loss.backward()
             optimiser.step()
+        if settings.average_from is not None:
+            if epoch >= settings.average_from:
+                n = epoch - settings.average_from  # epochs averaged so far
+                current = [p.detach().clone() for p in trained]
+                average = current if n == 0 else [a + (c - a) / (n + 1) for a, c in zip(average, current)]
+            continue
         monitor = validation_loss()
         if monitor < best_loss - 1e-5:
-            best_loss, since_best = monitor, 0
-            best = (encoder.adapter_state(), {k: v.clone() for k, v in heads_module.state_dict().items()})
+            best_loss, since_best, best = monitor, 0, snapshot()
         else:
             since_best += 1
             if since_best >= settings.patience:
                 break
+    if settings.average_from is not None:
+        with torch.no_grad():
+            for p, a in zip(trained, average):
+                p.copy_(a)
+        best_loss, best = validation_loss(), snapshot()
     encoder.set_adapter_state(best[0])
     heads_module.load_state_dict(best[1])
     encoder.model.eval()
