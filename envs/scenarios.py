@@ -122,6 +122,9 @@ class Scenario:
     """The other team can be gfootball's built-in AI (its env takes ``opponent_difficulty``)."""
     render_width_kwarg: str | None = None
     """The env keyword that sets a drawn frame's width, if it has one."""
+    traffic_kwarg: str | None = None
+    """The env keyword that sets how many other vehicles share the road, if it has one (the traffic
+    curriculum, ``TrainConfig.styles.traffic_vehicles``)."""
 
     # ------------------------------------------------------------- versions and envs
     def check_version(self, version: int) -> int:
@@ -393,7 +396,7 @@ HIGHWAY_SCENARIO = register_scenario(Scenario(
     train_defaults={"ppo.learning_rate": 1e-4, "ppo.gamma": 0.995, "ppo.entropy_coef": 0.05,
                     "ppo.max_grad_norm": 30.0, "rollout.trajectory_length": 64, "rollout.batch_size": 15_000},
     demo=DemoSetup(("normal-004", "normal-007", "normal-010"), ("average_speed_mps", "crashed")),
-    max_steps=400,
+    max_steps=400, traffic_kwarg="vehicles_count",
 ))
 
 SINGLE_PLAYER_SCENARIO = register_scenario(Scenario(

@@ -74,6 +74,9 @@ class StyleSamplingConfig:
     attack_start_share: float = 0.0
     """Football curriculum: share of shot-style episodes that start with the ball in the attacking part of the
     pitch (the env's ``attack_start_share``); lower it on resume to anneal to the paper's starts (0)."""
+    traffic_vehicles: int = 0
+    """Highway curriculum: other vehicles on the road in training episodes (the env's ``vehicles_count``);
+    0 keeps the env's own (50, the paper's). Raise it on resume to anneal to the evaluation traffic."""
 
 
 @dataclass
@@ -189,6 +192,12 @@ class TrainConfig:
                              "(paper D.1); use styles.eval_share")
         if not 0.0 <= self.styles.attack_start_share <= 1.0:
             raise ValueError(f"styles.attack_start_share must lie in [0, 1], got {self.styles.attack_start_share}")
+        if self.styles.traffic_vehicles < 0:
+            raise ValueError(f"styles.traffic_vehicles must be 0 (the env's own traffic) or more, "
+                             f"got {self.styles.traffic_vehicles}")
+        if self.styles.traffic_vehicles > 0 and scenario.traffic_kwarg is None:
+            raise ValueError(f"styles.traffic_vehicles sets the number of other vehicles on the road, which "
+                             f"{self.scenario} has no setting for; leave it at 0")
         shares = (self.styles.eval_share, self.styles.adaptive_share)
         if min(shares) < 0.0 or sum(shares) > 1.0:
             raise ValueError(f"styles.eval_share and styles.adaptive_share must be >= 0 with a sum of at most 1, "

@@ -6,7 +6,8 @@
 # batches of 4,096 transitions (a 2-core machine cannot afford the paper's 15,000 at a useful update rate),
 # Adam beta1 0.9, 4 epochs, and each reward term's advantage standardised on its own before the sum
 # (ADV_NORM=per_term; ADV_NORM=sum is the 2026-12-15 run's setting, under which no style acted).
-# CRITIC=scalar trains the A/B run's scalar-critic arm instead.
+# CRITIC=scalar trains the A/B run's scalar-critic arm instead. TRAFFIC=N trains among N other vehicles
+# instead of the env's 50 (the traffic curriculum, docs/training.md; it may change on --resume).
 # The v0 policy was trained by the previous version of this script (docs/results.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -18,4 +19,5 @@ exec .venv/bin/lcmsp train --scenario highway --env_version 1 --run-dir "$RUN_DI
   --rollout.num_workers "${WORKERS:-2}" --rollout.envs_per_worker "${ENVS:-2}" --rollout.batch_size 4096 \
   --ppo.learning_rate 3e-4 --ppo.adam_beta1 0.9 --ppo.epochs 4 --ppo.gamma 0.99 \
   --ppo.entropy_coef 0.03 --ppo.entropy_coef_final 0.01 --ppo.entropy_anneal_updates 300 \
-  --critic.per_term "$PER_TERM" --critic.advantage_norm "${ADV_NORM:-per_term}" --styles.eval_share 0.5 "$@"
+  --critic.per_term "$PER_TERM" --critic.advantage_norm "${ADV_NORM:-per_term}" --styles.eval_share 0.5 \
+  --styles.traffic_vehicles "${TRAFFIC:-0}" "$@"

@@ -125,3 +125,43 @@ def test_a_run_with_the_adaptive_share_tracks_lags_and_resumes_them(tmp_path):
         assert resumed.lags.state_dict() == lags
     finally:
         resumed.close()
+
+
+def test_the_traffic_curriculum_sets_the_training_roads_and_may_change_on_resume(tmp_path):
+    from marl.config import TrainConfig
+    from marl.trainer import Trainer
+
+    def config(updates, vehicles):
+        return TrainConfig.for_scenario(
+            "highway", updates=updates, checkpoint_every=1, env_version=1,
+            **{"rollout.num_workers": 0, "rollout.envs_per_worker": 1, "rollout.trajectory_length": 32,
+               "rollout.batch_size": 32, "network.hidden": 16, "network.style_hidden": 8,
+               "styles.traffic_vehicles": vehicles})
+
+    def road_of(trainer):
+        env = trainer.collector.workers[0].group.adapters[0].env.inner
+        return env.config.vehicles_count, len(env.sim.road.vehicles) - 1  # the ego is one of them
+
+    trainer = Trainer(config(1, 5), tmp_path, tensorboard=False)
+    try:
+        trainer.run(progress=False)
+        assert road_of(trainer) == (5, 5)
+    finally:
+        trainer.close()
+    resumed = Trainer(config(2, 20), tmp_path, resume=True, tensorboard=False)  # annealed by hand, as the docs say
+    try:
+        assert resumed.config.styles.traffic_vehicles == 20
+        assert road_of(resumed) == (20, 20)
+    finally:
+        resumed.close()
+    default = TrainConfig.for_scenario("highway", env_version=1)
+    assert default.styles.traffic_vehicles == 0  # 0: the env's own 50, the paper's traffic
+
+
+def test_the_traffic_curriculum_is_refused_where_there_is_no_traffic():
+    from marl.config import TrainConfig
+
+    with pytest.raises(ValueError, match="grf-single-player has no setting for; leave it at 0"):
+        TrainConfig.for_scenario("grf-single-player", **{"styles.traffic_vehicles": 10})
+    with pytest.raises(ValueError, match="traffic_vehicles must be 0"):
+        TrainConfig.for_scenario("highway", **{"styles.traffic_vehicles": -1})
