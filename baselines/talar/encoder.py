@@ -23,6 +23,7 @@ reports which inputs were.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 from dataclasses import dataclass
@@ -156,17 +157,27 @@ class SentenceEncoder:
         only the adapted blocks.
         """
         states = []
-        was_training = self.model.training
-        if was_training:  # toggling walks every submodule: a few ms per call, so only when needed
-            self.model.eval()
-        for start in range(0, len(texts), self.config.batch_size):
-            tokens, _ = self.tokenize(texts[start:start + self.config.batch_size])
-            with self._torch.no_grad():
-                hidden = self._bert()(**tokens, output_hidden_states=True).hidden_states[layer]
-            for row, length in zip(hidden, tokens["attention_mask"].sum(dim=1).tolist()):
-                states.append(row[:length].clone())
-        self.model.train(was_training)
+        with self._evaluating():
+            for start in range(0, len(texts), self.config.batch_size):
+                tokens, _ = self.tokenize(texts[start:start + self.config.batch_size])
+                with self._torch.no_grad():
+                    hidden = self._bert()(**tokens, output_hidden_states=True).hidden_states[layer]
+                for row, length in zip(hidden, tokens["attention_mask"].sum(dim=1).tolist()):
+                    states.append(row[:length].clone())
         return states
+
+    @contextlib.contextmanager
+    def _evaluating(self):
+        """The network in evaluation mode inside the block, as it was after. Switching modes walks every
+        submodule (a few ms a call), so an encoder already in evaluation mode is left alone."""
+        was_training = self.model.training
+        if was_training:
+            self.model.eval()
+        try:
+            yield
+        finally:
+            if was_training:
+                self.model.train()
 
     def pool_from(self, states: Sequence, layer: int):
         """Vectors of texts given their :meth:`hidden_below` states: the blocks from ``layer`` up, then pooling."""
@@ -191,16 +202,12 @@ class SentenceEncoder:
             raise TypeError("encode a list of instructions, not a single str")
         outputs: list[np.ndarray] = []
         truncated: list[bool] = []
-        was_training = self.model.training
-        if was_training:  # toggling walks every submodule: a few ms per call, so only when needed
-            self.model.eval()
-        for start in range(0, len(texts), self.config.batch_size):
-            tokens, cut = self.tokenize(texts[start:start + self.config.batch_size])
-            truncated.extend(cut)
-            with self._torch.inference_mode():
-                outputs.append(self.pool(tokens).float().cpu().numpy())
-        if was_training:
-            self.model.train()
+        with self._evaluating():
+            for start in range(0, len(texts), self.config.batch_size):
+                tokens, cut = self.tokenize(texts[start:start + self.config.batch_size])
+                truncated.extend(cut)
+                with self._torch.inference_mode():
+                    outputs.append(self.pool(tokens).float().cpu().numpy())
         if not outputs:
             return np.zeros((0, self.dim), dtype=np.float32), []
         return np.concatenate(outputs).astype(np.float32), truncated

@@ -301,8 +301,10 @@ def finetune(
     def snapshot() -> tuple[dict, dict]:
         return encoder.adapter_state(), {k: v.clone() for k, v in heads_module.state_dict().items()}
 
-    best_loss, since_best, epoch = validation_loss(), 0, 0
-    best = snapshot()
+    averaging = settings.average_from is not None
+    since_best, epoch = 0, 0
+    # Early stopping compares each epoch with the start; the average is scored once, at the end.
+    best_loss, best = (float("inf"), None) if averaging else (validation_loss(), snapshot())
     average: list[torch.Tensor] = []
     for epoch in range(1, settings.max_epochs + 1):
         encoder.model.train()
@@ -313,7 +315,7 @@ def finetune(
             optimiser.zero_grad()
             loss.backward()
             optimiser.step()
-        if settings.average_from is not None:
+        if averaging:
             if epoch >= settings.average_from:
                 n = epoch - settings.average_from  # epochs averaged so far
                 current = [p.detach().clone() for p in trained]
@@ -326,7 +328,7 @@ def finetune(
             since_best += 1
             if since_best >= settings.patience:
                 break
-    if settings.average_from is not None:
+    if averaging:
         with torch.no_grad():
             for p, a in zip(trained, average):
                 p.copy_(a)
