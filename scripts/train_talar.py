@@ -31,14 +31,17 @@ from baselines.talar.translator import MODELS_DIR  # noqa: E402
 from lcmsp.instructions import TYPES, low_level_scenarios  # noqa: E402
 
 
-def _seeds(text: str) -> list[int]:
-    try:
-        seeds = [int(part) for part in text.split(",") if part.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--seeds takes integers separated by commas, got {text!r}") from None
-    if not seeds:
-        raise argparse.ArgumentTypeError("--seeds needs at least one seed")
-    return seeds
+def _integers(flag: str):
+    """An argparse type for ``flag``: integers separated by commas, at least one."""
+    def parse(text: str) -> list[int]:
+        try:
+            values = [int(part) for part in text.split(",") if part.strip()]
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} takes integers separated by commas, got {text!r}") from None
+        if not values:
+            raise argparse.ArgumentTypeError(f"{flag} needs at least one number")
+        return values
+    return parse
 
 
 def summary_rows(runs: list[dict]) -> list[str]:
@@ -63,17 +66,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-save", action="store_true", help="measure only; write no model file")
     parser.add_argument("--encoder-path", default=None, help="a local BERT folder (default: packaged MiniLM)")
     parser.add_argument("--pooling", default="mean", choices=("pooler", "mean"))
+    parser.add_argument("--encoder-layers", type=int, default=None,
+                        help="run only the encoder's first N blocks (default: all; docs/talar.md, Latency)")
+    parser.add_argument("--lora-layers", type=_integers("--lora-layers"), default=None,
+                        help="comma-separated blocks to adapt (default: the upper half of the blocks run)")
     parser.add_argument("--frozen", action="store_true", help="train the heads alone on the frozen encoder")
     parser.add_argument("--best-epoch", action="store_true",
                         help="fine-tune keeping the epoch with the best validation loss, not the weight average")
-    parser.add_argument("--seeds", type=_seeds, default=[0], help="comma-separated seeds (default 0)")
+    parser.add_argument("--seeds", type=_integers("--seeds"), default=[0], help="comma-separated seeds (default 0)")
     parser.add_argument("--results", type=Path, default=None, help="append one JSON line per run to this file")
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     parser.add_argument("--cache-dir", default=None, help="folder to cache frozen-encoder outputs in")
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
 
-    encoder = SentenceEncoder(EncoderConfig(path=args.encoder_path, pooling=args.pooling))
+    encoder = SentenceEncoder(EncoderConfig(path=args.encoder_path, pooling=args.pooling, layers=args.encoder_layers))
+    lora_layers = tuple(args.lora_layers or range(encoder.depth // 2, encoder.depth))
     cache = EmbeddingCache(encoder, args.cache_dir)
     if not args.no_save:
         args.out.mkdir(parents=True, exist_ok=True)
@@ -81,13 +89,15 @@ def main(argv: list[str] | None = None) -> int:
     for scenario in args.scenario or low_level_scenarios():
         for index, seed in enumerate(args.seeds):
             config = TrainConfig(seed=seed, split_seed=seed, encoder=encoder.config)
+            config.finetune = replace(config.finetune, lora=replace(config.finetune.lora, layers=lora_layers))
             if args.frozen:
                 config.finetune = None
             elif args.best_epoch:
                 config.finetune = replace(config.finetune, max_epochs=10, average_from=None)
             result = train_talar(scenario, config, cache=cache)
             run = {
-                "scenario": scenario, "seed": seed, "pooling": args.pooling,
+                "scenario": scenario, "seed": seed, "pooling": args.pooling, "encoder_layers": encoder.depth,
+                "lora_layers": None if args.frozen else list(lora_layers),
                 "encoder": "frozen" if args.frozen else "fine-tuned", "epochs": result.epochs,
                 "kept": "best epoch" if args.frozen or args.best_epoch else "weight average",
                 "best_val_loss": round(result.best_val_loss, 4), "seconds": round(result.seconds, 1),

@@ -228,3 +228,42 @@ def test_shipped_model_translates_the_demo_defaults_to_their_labels(scenario):
         record = records[record_id]
         translation = translator.translate(scenario, record.text)
         assert np.array_equal(translation.style, record.style()), (record.text, translation.reasoning)
+
+
+def test_a_truncated_encoder_runs_the_lower_blocks_and_its_model_reloads_at_that_depth(encoder, tmp_path):
+    enc, _ = encoder
+    text = "Drive fast in the left lane."
+    shallow = SentenceEncoder(EncoderConfig(pooling="mean", layers=2))
+    assert shallow.depth == 2 and shallow.full_depth == 6 and shallow.identity["layers"] == 2
+    # Its output is the mean of the full encoder's hidden states entering block 2.
+    states = SentenceEncoder(EncoderConfig(pooling="mean")).hidden_below([text], 2)[0]
+    np.testing.assert_allclose(shallow.encode([text])[0], states.mean(dim=0).numpy(), atol=1e-5)
+
+    records = [r for r in load_instructions("highway") if r.set == "set-1" and r.type != UNSEEN]
+    tune = FinetuneConfig(lora=LoraSettings(rank=4, layers=(1,)), max_epochs=1, average_from=1)
+    result = train_talar("highway", TrainConfig(encoder=shallow.config, finetune=tune), records=records,
+                         cache=EmbeddingCache(shallow))
+    assert all(".layer.1." in name for name in result.model.adapter["state"])
+    path = tmp_path / "highway.pt"
+    result.model.save(path)
+    translator = TalarTranslator.from_options("highway", model_path=str(path))
+    assert translator.encoder.depth == 2
+    texts = [r.text for r in records[:20]]
+    np.testing.assert_allclose(translator.encoder.encode(texts), result.encoder.encode(texts), atol=1e-4)
+    full = SentenceEncoder(EncoderConfig(pooling="mean"))
+    full.adapted = True  # a full-depth encoder with adapters: only its depth is wrong
+    with pytest.raises(ValueError, match=r"trained on the first 2 encoder blocks, the encoder given runs 6"):
+        TalarTranslator(load_model(path), full)
+    assert enc.identity["layers"] == 6  # the default runs every block, as the shipped models did
+
+
+def test_encoder_depth_and_adapted_blocks_must_exist():
+    with pytest.raises(ValueError, match=r"encoder layers is 7: give a number of blocks from 1 to 6"):
+        SentenceEncoder(EncoderConfig(layers=7))
+    with pytest.raises(ValueError, match=r"encoder layers is 0"):
+        SentenceEncoder(EncoderConfig(layers=0))
+    records = [r for r in load_instructions("highway") if r.set == "set-1" and r.type != UNSEEN][:30]
+    config = TrainConfig(encoder=EncoderConfig(pooling="mean", layers=3),
+                         finetune=FinetuneConfig(lora=LoraSettings(layers=(2, 3)), max_epochs=1, average_from=1))
+    with pytest.raises(ValueError, match=r"LoRA layers \[3\] are not blocks of this encoder, which runs blocks 0-2"):
+        train_talar("highway", config, records=records)

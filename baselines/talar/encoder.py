@@ -52,6 +52,9 @@ class EncoderConfig:
     """Instructions per forward pass when encoding many."""
     pooling: str = "pooler"
     """"pooler" (BERT's pooler output, the paper's choice) or "mean" (masked mean of the last hidden states)."""
+    layers: int | None = None
+    """Transformer blocks kept, from the bottom: the encoder's output is block ``layers``'s. None keeps all.
+    Fewer blocks cost proportionally less per instruction (docs/talar.md, "Latency")."""
 
 
 def default_encoder_path() -> str:
@@ -106,11 +109,28 @@ class SentenceEncoder:
         pooler = getattr(self.model, "pooler", None)
         if pooler is None:
             raise ValueError(f"the model in {path} has no pooler layer; TALAR needs a BERT-style pooler output")
+        self.depth = self._truncate(self.config.layers)
+        """Transformer blocks the encoder runs."""
         self._torch = torch
         self.identity = self._identity()
         """The packaged encoder this one starts from; adapters do not change it."""
         self.adapted = False
         """Whether adapters (being trained, or loaded and merged) change the encoder's output."""
+
+    def _truncate(self, layers: int | None) -> int:
+        """Keep the first ``layers`` transformer blocks (all when None); returns how many run."""
+        blocks = self.model.encoder.layer
+        self.full_depth = len(blocks)
+        """Transformer blocks of the model on disk."""
+        if layers is None:
+            return len(blocks)
+        if isinstance(layers, bool) or not isinstance(layers, int) or not 1 <= layers <= len(blocks):
+            raise ValueError(f"encoder layers is {layers!r}: give a number of blocks from 1 to {len(blocks)} "
+                             f"(the depth of {self.path.name}), or None for all of them")
+        if layers < len(blocks):
+            self.model.encoder.layer = blocks[:layers]
+            self.model.config.num_hidden_layers = layers
+        return layers
 
     @property
     def dim(self) -> int:
@@ -121,7 +141,8 @@ class SentenceEncoder:
         pooler_weight = self.model.pooler.dense.weight.detach().cpu().numpy().astype(np.float32)
         fingerprint = hashlib.sha256(pooler_weight.tobytes()).hexdigest()[:16]
         return {"name": self.path.name if self.path.name != "model" else self.path.parent.name,
-                "hidden_size": self.dim, "fingerprint": fingerprint, "pooling": self.config.pooling}
+                "hidden_size": self.dim, "fingerprint": fingerprint, "pooling": self.config.pooling,
+                "layers": self.depth}
 
     # ------------------------------------------------------------ encoding
     def tokenize(self, texts: Sequence[str]) -> tuple[Any, list[bool]]:
@@ -247,3 +268,4 @@ class SentenceEncoder:
             raise ValueError("this encoder already has adapters; load a fresh one")
         self.model = adapter.merged(self.model, settings, state)
         self.adapted = True
+

@@ -147,6 +147,8 @@ class EmbeddingCache:
         self._file: Path | None = None
         if cache_dir is not None:
             tag = f"{encoder.identity['fingerprint']}-{encoder.config.pooling}-{encoder.config.max_tokens}"
+            if encoder.depth != encoder.full_depth:
+                tag += f"-{encoder.depth}blocks"
             self._file = Path(cache_dir) / f"talar-embeddings-{tag}.npz"
             if self._file.is_file():
                 with np.load(self._file) as stored:
@@ -276,6 +278,10 @@ def finetune(
     assert settings is not None
     torch.manual_seed(config.seed)
     generator = torch.Generator().manual_seed(config.seed)
+    outside = [i for i in settings.lora.layers if not 0 <= i < encoder.depth]
+    if outside:
+        raise ValueError(f"LoRA layers {outside} are not blocks of this encoder, which runs blocks 0-{encoder.depth - 1}; "
+                         "adapt blocks it keeps (FinetuneConfig.lora.layers)")
     # Blocks below the lowest adapted one never change: their outputs are computed once.
     below = min(settings.lora.layers)
     train_states = encoder.hidden_below(list(train_texts), below)

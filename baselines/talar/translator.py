@@ -40,6 +40,12 @@ def check_encoder(model: TalarModel, encoder: SentenceEncoder) -> None:
             f"the TALAR heads for {model.scenario} were trained on {trained.get('pooling')!r} pooling, "
             f"the encoder given uses {given['pooling']!r}"
         )
+    depth = trained.get("layers", encoder.full_depth)  # models saved before the option ran every block
+    if depth != given["layers"]:
+        raise ValueError(
+            f"the TALAR heads for {model.scenario} were trained on the first {depth} encoder blocks, the encoder "
+            f"given runs {given['layers']}; build it with EncoderConfig(layers={depth})"
+        )
     if trained.get("fingerprint") != given["fingerprint"] or trained.get("hidden_size") != given["hidden_size"]:
         raise ValueError(
             f"the TALAR heads for {model.scenario} were trained on encoder {trained.get('name')!r} "
@@ -82,7 +88,9 @@ class TalarTranslator:
         model = load_model(path)
         if model.scenario != scenario:
             raise ValueError(f"{path} holds a TALAR model for {model.scenario!r}, not {scenario!r}")
-        config = EncoderConfig(path=encoder_path, pooling=str(model.encoder.get("pooling", "pooler")))
+        layers = model.encoder.get("layers")
+        config = EncoderConfig(path=encoder_path, pooling=str(model.encoder.get("pooling", "pooler")),
+                               layers=None if layers is None else int(layers))
         config.max_tokens = int(max_tokens or model.meta.get("max_tokens", config.max_tokens))
         encoder = SentenceEncoder(config)
         if model.adapter is not None:
