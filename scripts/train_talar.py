@@ -31,6 +31,11 @@ from baselines.talar.translator import MODELS_DIR  # noqa: E402
 from lcmsp.instructions import TYPES, low_level_scenarios  # noqa: E402
 
 
+SHIPPED_ENCODER_LAYERS = 4
+"""Blocks of the encoder the shipped models run: the first 4 of MiniLM's 6, every one adapted
+(docs/talar.md, "Latency": as accurate as all 6 with adapters on the upper three, about 0.7 of the time)."""
+
+
 def _integers(flag: str):
     """An argparse type for ``flag``: integers separated by commas, at least one."""
     def parse(text: str) -> list[int]:
@@ -67,9 +72,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--encoder-path", default=None, help="a local BERT folder (default: packaged MiniLM)")
     parser.add_argument("--pooling", default="mean", choices=("pooler", "mean"))
     parser.add_argument("--encoder-layers", type=int, default=None,
-                        help="run only the encoder's first N blocks (default: all; docs/talar.md, Latency)")
+                        help=f"run only the encoder's first N blocks (default: {SHIPPED_ENCODER_LAYERS} when fine-tuning the "
+                             "packaged MiniLM, else all; docs/talar.md, Latency)")
     parser.add_argument("--lora-layers", type=_integers("--lora-layers"), default=None,
-                        help="comma-separated blocks to adapt (default: the upper half of the blocks run)")
+                        help="comma-separated blocks to adapt (default: every block the encoder runs)")
     parser.add_argument("--frozen", action="store_true", help="train the heads alone on the frozen encoder")
     parser.add_argument("--best-epoch", action="store_true",
                         help="fine-tune keeping the epoch with the best validation loss, not the weight average")
@@ -80,8 +86,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
 
-    encoder = SentenceEncoder(EncoderConfig(path=args.encoder_path, pooling=args.pooling, layers=args.encoder_layers))
-    lora_layers = tuple(args.lora_layers or range(encoder.depth // 2, encoder.depth))
+    layers = args.encoder_layers
+    if layers is None and not args.frozen and args.encoder_path is None:
+        layers = SHIPPED_ENCODER_LAYERS
+    encoder = SentenceEncoder(EncoderConfig(path=args.encoder_path, pooling=args.pooling, layers=layers))
+    lora_layers = tuple(args.lora_layers or range(encoder.depth))
     cache = EmbeddingCache(encoder, args.cache_dir)
     if not args.no_save:
         args.out.mkdir(parents=True, exist_ok=True)

@@ -254,7 +254,7 @@ def test_a_truncated_encoder_runs_the_lower_blocks_and_its_model_reloads_at_that
     full.adapted = True  # a full-depth encoder with adapters: only its depth is wrong
     with pytest.raises(ValueError, match=r"trained on the first 2 encoder blocks, the encoder given runs 6"):
         TalarTranslator(load_model(path), full)
-    assert enc.identity["layers"] == 6  # the default runs every block, as the shipped models did
+    assert enc.identity["layers"] == 6  # EncoderConfig runs every block unless told otherwise
 
 
 def test_encoder_depth_and_adapted_blocks_must_exist():
