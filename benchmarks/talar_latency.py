@@ -3,7 +3,7 @@
     .venv/bin/python benchmarks/talar_latency.py [--repeats 3] [--threads 1]
 
 Latency is one instruction per call through ``make_translator("talar", ...)``
-(tokenise, frozen encoder, heads, degree table), warm, over each scenario's
+(tokenise, the shipped encoder with its adapters merged, heads, degree table), warm, over each scenario's
 held-out instructions. A second table times the shipped encoder against the packaged encoder at full
 depth (every block, no adapters) on the same instructions, alternating calls, so
 the ratio holds however busy the machine is. Alignment accuracy is the exact match of the
