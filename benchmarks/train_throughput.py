@@ -171,13 +171,16 @@ def main() -> None:
     parser.add_argument("--run-dir", default="/tmp/lcmsp-bench-train")
     parser.add_argument("--only", choices=["grf-5v5", "highway", "grf-single-player"], default=None,
                         help="measure one scenario")
+    parser.add_argument("--single-player-envs", type=int, default=SMALL_RECIPE["rollout.envs_per_worker"],
+                        help="envs per worker in the single-player training")
     args = parser.parse_args()
+    small = {**SMALL_RECIPE, "rollout.envs_per_worker": args.single_player_envs}
 
     results = {}
     for scenario, raw_target, name, batch, extra in (
             ("grf-5v5", _raw_football, "train_vs_raw_engine", args.batch_size, None),
             ("highway", _raw_highway, "train_vs_raw_engine_highway", args.batch_size, None),
-            ("grf-single-player", _raw_single_player, "train_vs_raw_engine_single_player", 4096, SMALL_RECIPE)):
+            ("grf-single-player", _raw_single_player, "train_vs_raw_engine_single_player", 4096, small)):
         if args.only and scenario != args.only:
             continue
         raw = raw_throughput(raw_target, args.seconds)
