@@ -268,4 +268,3 @@ class SentenceEncoder:
             raise ValueError("this encoder already has adapters; load a fresh one")
         self.model = adapter.merged(self.model, settings, state)
         self.adapted = True
-
