@@ -4,8 +4,10 @@ In one run:
 
 1. *raw engine*: 2 processes, each stepping the stock simulator with random
    actions (gfootball's ``FootballEnv`` with all 8 players of the 5v5 level
-   controlled; stock ``highway-v0`` at the paper's setting), for ``--seconds``;
-   throughput in agent transitions per second, summed over the processes.
+   controlled; stock ``highway-v0`` at the paper's setting), for half of
+   ``--seconds`` before the training and half after (the VM's speed drifts);
+   throughput in agent transitions per second, summed over the processes, the
+   mean of the two.
 2. *training*: ``lcmsp train``'s trainer with 2 worker processes (5v5 in
    self-play), for ``--updates`` updates; agent transitions learned per second
    of wall time, collection *and* updates included. The peak of the summed
@@ -13,7 +15,8 @@ In one run:
 
 The single-player scenario is measured the same way (the raw engine with its
 one left player controlled; training with ``scripts/train_football.sh``'s v1
-recipe: per-term critic, 4 epochs, 4,096-transition batches, 2 envs per worker),
+recipe: per-term critic, 4 epochs, 4,096-transition batches, 8 envs per worker,
+2 learner threads),
 and the share of the training's wall time spent in the PPO update, while the
 workers wait, is printed beside it.
 
@@ -26,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing as mp
+import tempfile
 import threading
 import time
 
@@ -136,9 +140,9 @@ class PeakMemory:
         self._thread.join()
 
 
-# scripts/train_football.sh's v1 recipe, the settings that cost learner time.
+# scripts/train_football.sh's v1 recipe, the settings that cost learner and worker time.
 SMALL_RECIPE = {"env_version": 1, "ppo.epochs": 4, "ppo.gamma": 0.995, "critic.per_term": True,
-                "rollout.envs_per_worker": 2, "styles.eval_share": 0.5}
+                "rollout.envs_per_worker": 8, "torch_threads": 2, "styles.eval_share": 0.5}
 
 
 def train_throughput(scenario: str, updates: int, batch_size: int, run_dir: str,
@@ -168,7 +172,8 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=30.0, help="raw-engine measurement per scenario")
     parser.add_argument("--updates", type=int, default=4)
     parser.add_argument("--batch-size", type=int, default=8192, help="agent transitions per update")
-    parser.add_argument("--run-dir", default="/tmp/lcmsp-bench-train")
+    parser.add_argument("--run-dir", default=None,
+                        help="where the training runs write (default: a fresh temporary folder, removed after)")
     parser.add_argument("--only", choices=["grf-5v5", "highway", "grf-single-player"], default=None,
                         help="measure one scenario")
     parser.add_argument("--single-player-envs", type=int, default=SMALL_RECIPE["rollout.envs_per_worker"],
@@ -183,9 +188,16 @@ def main() -> None:
             ("grf-single-player", _raw_single_player, "train_vs_raw_engine_single_player", 4096, small)):
         if args.only and scenario != args.only:
             continue
-        raw = raw_throughput(raw_target, args.seconds)
-        trained, peak, learning = train_throughput(scenario, args.updates, batch, f"{args.run_dir}/{scenario}", extra)
-        print(f"{scenario}: raw engine, 2 processes, random actions: {raw:9.1f} agent transitions/s")
+        # The VM's speed drifts by 10-20% from minute to minute: the raw engine is measured before and
+        # after the training, half of --seconds each, and the ratio uses their mean.
+        raw_before = raw_throughput(raw_target, args.seconds / 2)
+        with tempfile.TemporaryDirectory(prefix="lcmsp-bench-train-") as scratch:
+            trained, peak, learning = train_throughput(scenario, args.updates, batch,
+                                                       f"{args.run_dir or scratch}/{scenario}", extra)
+        raw_after = raw_throughput(raw_target, args.seconds / 2)
+        raw = (raw_before + raw_after) / 2
+        print(f"{scenario}: raw engine, 2 processes, random actions: {raw:9.1f} agent transitions/s "
+              f"(before {raw_before:.1f}, after {raw_after:.1f})")
         print(f"{scenario}: training, 2 workers, updates included:   {trained:9.1f} agent transitions/s")
         print(f"{scenario}: share of the training time in PPO updates: {learning:.2f}")
         print(f"{scenario}: peak memory of learner + workers: {peak / 2**30:.2f} GiB")

@@ -12,6 +12,7 @@ training goes on.
 
 from __future__ import annotations
 
+import time
 import warnings
 from dataclasses import dataclass, field, fields
 from typing import Callable, Mapping
@@ -34,6 +35,10 @@ class Chunk:
     episodes: list[tuple[str, EpisodeSummary]] = field(default_factory=list)  # (opponent name, summary)
     agent_steps: int = 0
     dropped: int = 0
+    wall_seconds: float = 0.0
+    """From sending the work to the last worker's answer."""
+    worker_seconds: list[float] = field(default_factory=list)
+    """Each answering worker's own time for its part (the rest of ``wall_seconds`` it waited)."""
 
 
 
@@ -127,6 +132,7 @@ class Collector:
         meta = network_meta(net, self.scenario, net.config, self.state_dim, self.env_version)
         upcoming = [[next_opponent() for _ in range(2)] for _ in range(self.num_envs)]
         weights = net.state_dict()
+        started = time.perf_counter()
         failed: dict[int, Exception] = {}
         for worker in range(self._n_workers):
             envs = list(self._envs_of(worker))
@@ -166,6 +172,8 @@ class Collector:
         chunk = Chunk(batch=_batch_of([p.arrays for p in parts]), dropped=len(failed) * self.envs_per_worker)
         chunk.episodes = [episode for part in parts for episode in part.episodes]
         chunk.agent_steps = len(chunk.batch)
+        chunk.wall_seconds = time.perf_counter() - started
+        chunk.worker_seconds = [part.seconds for part in parts]
         return chunk
 
     def _evicted(self, snapshots: Mapping[str, dict]) -> set[str]:

@@ -23,6 +23,7 @@ gathers their chunks.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -50,6 +51,8 @@ class ChunkPart:
     episodes: list[tuple[str, EpisodeSummary]]
     opponents: list[str]
     pending: list[str]
+    seconds: float = 0.0
+    """The worker's wall time for the chunk, stepping and acting (the learner's wait is the slowest worker's)."""
 
 
 class EnvGroup:
@@ -159,6 +162,7 @@ class EnvGroup:
 
         ``style_weights``: the learner's lag weights for the adaptive share of new episodes' styles.
         """
+        started = time.perf_counter()
         self._load(meta, version, weights, opponent_weights)
         self._style_weights = style_weights
         generator = torch.Generator().manual_seed(sample_seed)
@@ -227,7 +231,7 @@ class EnvGroup:
                   "actions": flat(actions), "old_log_probs": flat(log_probs), "old_values": flat(values),
                   "advantages": advantages.reshape(-1, K)[keep], "returns": returns.reshape(-1, K)[keep],
                   "state": None if state is None else flat(state)}
-        return ChunkPart(arrays, episodes, list(self.opponents), list(self.pending))
+        return ChunkPart(arrays, episodes, list(self.opponents), list(self.pending), time.perf_counter() - started)
 
     def close(self) -> None:
         for adapter in self.adapters:

@@ -57,10 +57,16 @@ class UpdateLog:
     """The learner's Elo-style rating against its pool (self-play only)."""
     learn_seconds: float = 0.0
     """The part of ``seconds`` spent in the PPO update (the workers wait meanwhile)."""
+    collect_seconds: float = 0.0
+    """The part of ``seconds`` spent collecting: from handing work to the workers to the last answer."""
+    worker_busy: float | None = None
+    """The workers' mean share of ``collect_seconds`` spent on their own part; the rest they waited for the
+    slowest worker or for the hand-off (None when no worker answered)."""
 
 
 # Settings a resumed run may change: how far it goes and where it runs, not what it computes.
-RESUMABLE_CHANGES = ("updates", "log_every", "rollout.step_timeout_s", "rollout.backend", "rollout.ray_address",
+RESUMABLE_CHANGES = ("updates", "log_every", "torch_threads", "rollout.step_timeout_s", "rollout.backend",
+                     "rollout.ray_address",
                      "styles.attack_start_share", "styles.traffic_vehicles")
 
 
@@ -253,6 +259,9 @@ class Trainer:
         elapsed = end - start
         log = self._summarise(chunks, loss, transitions, env_steps / elapsed if elapsed else 0.0, elapsed)
         log.learn_seconds = end - learn_start
+        log.collect_seconds = sum(c.wall_seconds for c in chunks)
+        busy = sum(float(np.mean(c.worker_seconds)) for c in chunks if c.worker_seconds)
+        log.worker_busy = busy / log.collect_seconds if log.collect_seconds > 0 and busy > 0 else None
         return log
 
     def _summarise(self, chunks, loss: LossStats, transitions: int, steps_per_s: float, seconds: float) -> UpdateLog:
@@ -302,6 +311,7 @@ class Trainer:
         with (self.run_dir / "progress.jsonl").open("a") as file:
             record = {"update": log.update, "env_steps": log.env_steps, "steps_per_s": log.steps_per_s,
                       "seconds": log.seconds, "learn_seconds": log.learn_seconds,
+                      "collect_seconds": log.collect_seconds, "worker_busy": log.worker_busy,
                       "mean_return": log.mean_return, "episodes": log.episodes, "loss": vars(log.loss),
                       "term_returns": log.term_returns, "metrics": log.metrics, "style_metrics": log.style_metrics,
                       "opponents": log.opponents, "learner_rating": log.learner_rating}
@@ -312,6 +322,8 @@ class Trainer:
         for name, value in vars(log.loss).items():
             w.add_scalar(f"loss/{name}", value, step)
         w.add_scalar("perf/env_steps_per_s", log.steps_per_s, step)
+        if log.worker_busy is not None:
+            w.add_scalar("perf/worker_busy", log.worker_busy, step)
         if log.mean_return is not None:
             w.add_scalar("episode/return", log.mean_return, step)
         for name, value in log.term_returns.items():

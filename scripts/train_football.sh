@@ -13,6 +13,9 @@
 # highway v1, docs/training.md); ADV_NORM=sum is the setting of the 2026-12-15/17 v1 runs, needed to
 # --resume them (checkpoints/grf-single-player-v1, checkpoints/grf-two-player-v1).
 # ENV_VERSION=0 gives the recipe of the v0 policies (gamma 0.99, entropy 0.01, scalar critic).
+# The small v1 recipes run 8 envs per worker (ENVS=8: one forward pass acts for 8 envs, which measured
+# 0.16 ms of acting per env step against 0.47 ms with 2) and give the learner 2 torch threads for the PPO
+# update, while the workers wait (THREADS=2). Resume the 2026-12-15/17 v1 runs with ENVS=2 (docs/training.md).
 # 5v5 v1 (the lead-change win term, docs/football.md) trains with gamma 0.999, the per-term critic and half
 # of the episodes on evaluation-like styles, in self-play against a snapshot pool and the built-in AI
 # (TrainConfig.selfplay). ENV_VERSION=0 gives the recipe of the shipped v0 policies.
@@ -20,6 +23,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 SCENARIO="${SCENARIO:?set SCENARIO to grf-single-player, grf-two-player or grf-5v5}"
 VERSION="${ENV_VERSION:-1}"
+if [ "$VERSION" != 0 ] && [ "$SCENARIO" != grf-5v5 ]; then DEFAULT_ENVS=8; else DEFAULT_ENVS=2; fi
 # The shipped v0 policies are in checkpoints/<scenario>; a v1 run trains in runs/<scenario>-v1 until it ships.
 if [ "$VERSION" = 0 ]; then RUN_DIR="${RUN_DIR:-checkpoints/$SCENARIO}"; else RUN_DIR="${RUN_DIR:-runs/$SCENARIO-v1}"; fi
 if [ "$VERSION" = 0 ]; then
@@ -34,6 +38,7 @@ else
           --styles.attack_start_share "${ATTACK_START:-0.5}")
 fi
 exec .venv/bin/lcmsp train --scenario "$SCENARIO" --env_version "$VERSION" --run-dir "$RUN_DIR" --seed "${SEED:-0}" \
+  --torch_threads "${THREADS:-2}" \
   --updates "${UPDATES:-400}" --checkpoint_every 5 --rollout.num_workers "${WORKERS:-2}" \
-  --rollout.envs_per_worker "${ENVS:-2}" --rollout.batch_size "${BATCH:-4096}" --ppo.learning_rate 3e-4 \
+  --rollout.envs_per_worker "${ENVS:-$DEFAULT_ENVS}" --rollout.batch_size "${BATCH:-4096}" --ppo.learning_rate 3e-4 \
   --ppo.adam_beta1 0.9 --ppo.epochs 4 "${RECIPE[@]}" "$@"

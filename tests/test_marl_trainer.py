@@ -113,6 +113,15 @@ def test_worker_processes_give_the_same_experience_as_in_process_envs(tmp_path):
         assert torch.equal(tensor, trainer.net.state_dict()[name]), name
 
 
+def test_an_update_logs_how_long_the_workers_were_busy_while_it_collected(tmp_path):
+    trainer, history = _train(tmp_path / "run", updates=1, workers=1)
+    log = history[0]
+    assert 0.0 < log.collect_seconds + log.learn_seconds <= log.seconds
+    assert 0.0 < log.worker_busy <= 1.0  # one worker: it waited only for the hand-off
+    record = json.loads((tmp_path / "run" / "progress.jsonl").read_text().splitlines()[0])
+    assert record["collect_seconds"] == log.collect_seconds and record["worker_busy"] == log.worker_busy
+
+
 def _collector(timeout=60.0):
     return Collector("grf-single-player", num_workers=2, envs_per_worker=1, seed=0, step_timeout_s=timeout)
 
