@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Train (or, with --resume, continue) the shipped highway policy on lcmsp/HighwayStyle-v1.
+# Train (or, with --resume, continue) the shipped highway policy on lcmsp/HighwayStyle-v1
+# (ENV_VERSION=2: lcmsp/HighwayStyle-v2, which also observes the gaps in the ego's and the neighbouring lanes).
 # The run folder holds checkpoint.pt (to resume), policy.pt (to act), progress.jsonl and TensorBoard logs.
 # The recipe (docs/training.md, "Highway v1"): gamma 0.99 (the v1 collision cost's horizon), entropy 0.03
 # annealed to 0.01 over 300 updates, the per-term critic, half of the episodes on evaluation-like styles,
@@ -14,7 +15,7 @@ cd "$(dirname "$0")/.."
 RUN_DIR="${RUN_DIR:-checkpoints/highway}"
 PER_TERM=true
 if [ "${CRITIC:-per_term}" = "scalar" ]; then PER_TERM=false; fi
-exec .venv/bin/lcmsp train --scenario highway --env_version 1 --run-dir "$RUN_DIR" --seed "${SEED:-0}" \
+exec .venv/bin/lcmsp train --scenario highway --env_version "${ENV_VERSION:-1}" --run-dir "$RUN_DIR" --seed "${SEED:-0}" \
   --updates "${UPDATES:-400}" --checkpoint_every 10 \
   --rollout.num_workers "${WORKERS:-2}" --rollout.envs_per_worker "${ENVS:-2}" --rollout.batch_size 4096 \
   --ppo.learning_rate 3e-4 --ppo.adam_beta1 0.9 --ppo.epochs 4 --ppo.gamma 0.99 \
