@@ -89,6 +89,9 @@ class NetworkConfig:
     """Width of the style encoder."""
     layers: int = 2
     """Layers of each encoder."""
+    value_norm: bool = False
+    """PopArt: the value head predicts each term's return standardised by running statistics, which
+    rescale its last layer when they move, and the value loss is taken in those units (docs/training.md)."""
 
 
 @dataclass

@@ -11,6 +11,14 @@ centralized critic (highway) the value head reads the actor's concatenation.
 With a per-term critic (``n_values > 1``) the value head predicts one value
 per named reward term, whose sum is the return's value.
 
+With ``value_norm`` (PopArt: van Hasselt et al., NeurIPS 2016) the value head's
+last layer predicts each value standardised by a running mean and standard
+deviation of its returns, kept as buffers and undone in :meth:`forward`; when
+:meth:`update_value_norm` moves them, the last layer is rescaled so that every
+prediction stays the same. Terms whose returns differ by orders of magnitude (a
+crash's −80 against a lane's 0.2 a step) then weigh alike in the value loss,
+and the large ones no longer drive the encoders the actor shares.
+
 Illegal actions get a logit of ``MASKED_LOGIT``, i.e. probability zero.
 """
 
@@ -22,6 +30,10 @@ from torch import nn
 from marl.config import NetworkConfig
 
 MASKED_LOGIT = -1e9
+VALUE_NORM_BETA = 0.99
+"""Weight of the past in the value statistics, per update (a memory of about 100 updates)."""
+VALUE_NORM_MIN_SCALE = 1e-2
+"""Floor of a value's running standard deviation (a term that is always 0 has none)."""
 
 
 def mlp(sizes: list[int], final_activation: bool = True) -> nn.Sequential:
@@ -55,6 +67,12 @@ class StyleActorCritic(nn.Module):
         if self.centralized:
             self.state_encoder = mlp([state_dim + n_ids] + [h] * config.layers)
         self.value_head = mlp([h + hs, h, n_values], final_activation=False)
+        self.value_norm = bool(getattr(config, "value_norm", False))
+        if self.value_norm:
+            self.register_buffer("value_loc", torch.zeros(n_values))
+            self.register_buffer("value_scale", torch.ones(n_values))
+            # Exponential moving averages of the returns' first and second moments, and their total weight.
+            self.register_buffer("value_moments", torch.zeros(3, n_values))
 
     def _ids(self, agent_ids: torch.Tensor) -> torch.Tensor:
         return nn.functional.one_hot(agent_ids.long(), self.n_ids).float()
@@ -70,7 +88,28 @@ class StyleActorCritic(nn.Module):
             critic_features = torch.cat([self.state_encoder(torch.cat([state, ids], -1)), style_features], -1)
         else:
             critic_features = actor_features
-        return logits, self.value_head(critic_features)
+        values = self.value_head(critic_features)
+        if self.value_norm:
+            values = values * self.value_scale + self.value_loc
+        return logits, values
+
+    @torch.no_grad()
+    def update_value_norm(self, returns: torch.Tensor, beta: float = VALUE_NORM_BETA) -> None:
+        """Move the value statistics toward a batch of returns (B, n_values), keeping every prediction the same."""
+        if not self.value_norm:
+            raise RuntimeError("this network has no value normalisation (NetworkConfig.value_norm is False)")
+        returns = returns.reshape(returns.shape[0], -1).to(self.value_loc.dtype)
+        moments = self.value_moments
+        moments[0] = beta * moments[0] + (1 - beta)
+        moments[1] = beta * moments[1] + (1 - beta) * returns.mean(0)
+        moments[2] = beta * moments[2] + (1 - beta) * (returns ** 2).mean(0)
+        loc = moments[1] / moments[0]  # debiased: the first batch sets them exactly
+        scale = (moments[2] / moments[0] - loc ** 2).clamp_min(0.0).sqrt().clamp_min(VALUE_NORM_MIN_SCALE)
+        last = self.value_head[-1]
+        last.weight.mul_((self.value_scale / scale)[:, None])
+        last.bias.copy_((self.value_scale * last.bias + self.value_loc - loc) / scale)
+        self.value_loc.copy_(loc)
+        self.value_scale.copy_(scale)
 
     @torch.no_grad()
     def act(self, obs, style, mask, agent_ids, state=None, generator: torch.Generator | None = None,

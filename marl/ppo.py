@@ -140,7 +140,10 @@ def ppo_loss(net: StyleActorCritic, batch: Batch, config: PPOConfig,
     negative = advantages < 0
     policy_loss = -dual_clip_objective(ratio, advantages, config.clip, config.dual_clip).mean()
     returns = batch.returns if batch.returns.dim() == 2 else batch.returns[:, None]
-    value_loss = ((values - returns) ** 2).sum(-1).mean()
+    errors = values - returns
+    if net.value_norm:  # in the standardised units the head predicts (PopArt)
+        errors = errors / net.value_scale
+    value_loss = (errors ** 2).sum(-1).mean()
     probs = torch.softmax(logits, -1)
     entropy = -(probs * log_probs_all).sum(-1).mean()
     loss = policy_loss + config.value_coef * value_loss - config.entropy_coef * entropy

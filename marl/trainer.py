@@ -249,6 +249,8 @@ class Trainer:
             transitions += chunk.agent_steps
             env_steps += config.rollout.trajectory_length * self.collector.num_envs
         batch = Batch.concat([c.batch for c in chunks if len(c.batch)])
+        if self.net.value_norm and len(batch):
+            self.net.update_value_norm(batch.returns)
         self.net.train()
         learn_start = time.perf_counter()
         ppo = dataclasses.replace(config.ppo, entropy_coef=config.entropy_coef_at(self.update))
