@@ -77,6 +77,9 @@ class StyleSamplingConfig:
     traffic_vehicles: int = 0
     """Highway curriculum: other vehicles on the road in training episodes (the env's ``vehicles_count``);
     0 keeps the env's own (50, the paper's). Raise it on resume to anneal to the evaluation traffic."""
+    empty_road: bool = False
+    """Highway curriculum, first stage: no other vehicle on the road at all (``traffic_vehicles`` stays 0).
+    Speed is learnt there, where no crash can pay against it (docs/training.md); resume without it."""
 
 
 @dataclass
@@ -198,9 +201,12 @@ class TrainConfig:
         if self.styles.traffic_vehicles < 0:
             raise ValueError(f"styles.traffic_vehicles must be 0 (the env's own traffic) or more, "
                              f"got {self.styles.traffic_vehicles}")
-        if self.styles.traffic_vehicles > 0 and scenario.traffic_kwarg is None:
-            raise ValueError(f"styles.traffic_vehicles sets the number of other vehicles on the road, which "
-                             f"{self.scenario} has no setting for; leave it at 0")
+        if self.styles.empty_road and self.styles.traffic_vehicles > 0:
+            raise ValueError(f"styles.empty_road leaves no other vehicle on the road, but styles.traffic_vehicles "
+                             f"asks for {self.styles.traffic_vehicles}; set one of them")
+        if (self.styles.traffic_vehicles > 0 or self.styles.empty_road) and scenario.traffic_kwarg is None:
+            raise ValueError(f"styles.traffic_vehicles and styles.empty_road set the number of other vehicles on the "
+                             f"road, which {self.scenario} has no setting for; leave them at 0 and false")
         shares = (self.styles.eval_share, self.styles.adaptive_share)
         if min(shares) < 0.0 or sum(shares) > 1.0:
             raise ValueError(f"styles.eval_share and styles.adaptive_share must be >= 0 with a sum of at most 1, "

@@ -67,7 +67,7 @@ class UpdateLog:
 # Settings a resumed run may change: how far it goes and where it runs, not what it computes.
 RESUMABLE_CHANGES = ("updates", "log_every", "torch_threads", "rollout.step_timeout_s", "rollout.backend",
                      "rollout.ray_address",
-                     "styles.attack_start_share", "styles.traffic_vehicles")
+                     "styles.attack_start_share", "styles.traffic_vehicles", "styles.empty_road")
 
 
 def _flat(config: TrainConfig) -> dict[str, object]:
@@ -123,8 +123,9 @@ class Trainer:
             worker_kwargs["style_eval_share"] = config.styles.eval_share
         if config.styles.attack_start_share > 0.0:
             worker_kwargs["attack_start_share"] = config.styles.attack_start_share
-        if config.styles.traffic_vehicles > 0:
-            worker_kwargs[get_scenario(config.scenario).traffic_kwarg] = config.styles.traffic_vehicles
+        if config.styles.traffic_vehicles > 0 or config.styles.empty_road:
+            worker_kwargs[get_scenario(config.scenario).traffic_kwarg] = (
+                0 if config.styles.empty_road else config.styles.traffic_vehicles)
         self.lags = None
         if config.styles.adaptive_share > 0.0:
             worker_kwargs["style_adaptive_share"] = config.styles.adaptive_share

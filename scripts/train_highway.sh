@@ -8,12 +8,15 @@
 # Adam beta1 0.9, 4 epochs, and each reward term's advantage standardised on its own before the sum
 # (ADV_NORM=per_term; ADV_NORM=sum is the 2026-12-15 run's setting, under which no style acted).
 # CRITIC=scalar trains the A/B run's scalar-critic arm instead. TRAFFIC=N trains among N other vehicles
-# instead of the env's 50 (the traffic curriculum, docs/training.md; it may change on --resume).
+# instead of the env's 50, TRAFFIC=empty with none at all (the traffic curriculum, docs/training.md; it may
+# change on --resume; scripts/train_highway_curriculum.sh runs its stages). VALUE_NORM=true turns on the
+# PopArt value normalisation (docs/training.md).
 # The v0 policy was trained by the previous version of this script (docs/results.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 RUN_DIR="${RUN_DIR:-checkpoints/highway}"
 PER_TERM=true
+if [ "${TRAFFIC:-0}" = empty ]; then ROAD=(--styles.empty_road true); else ROAD=(--styles.traffic_vehicles "${TRAFFIC:-0}"); fi
 if [ "${CRITIC:-per_term}" = "scalar" ]; then PER_TERM=false; fi
 exec .venv/bin/lcmsp train --scenario highway --env_version "${ENV_VERSION:-1}" --run-dir "$RUN_DIR" --seed "${SEED:-0}" \
   --updates "${UPDATES:-400}" --checkpoint_every 10 \
@@ -21,4 +24,4 @@ exec .venv/bin/lcmsp train --scenario highway --env_version "${ENV_VERSION:-1}" 
   --ppo.learning_rate 3e-4 --ppo.adam_beta1 0.9 --ppo.epochs 4 --ppo.gamma 0.99 \
   --ppo.entropy_coef 0.03 --ppo.entropy_coef_final 0.01 --ppo.entropy_anneal_updates 300 \
   --critic.per_term "$PER_TERM" --critic.advantage_norm "${ADV_NORM:-per_term}" --styles.eval_share 0.5 \
-  --styles.traffic_vehicles "${TRAFFIC:-0}" "$@"
+  --network.value_norm "${VALUE_NORM:-false}" "${ROAD[@]}" "$@"

@@ -158,10 +158,37 @@ def test_the_traffic_curriculum_sets_the_training_roads_and_may_change_on_resume
     assert default.styles.traffic_vehicles == 0  # 0: the env's own 50, the paper's traffic
 
 
+def test_the_curriculum_can_start_on_an_empty_road_and_resume_into_traffic(tmp_path):
+    from marl.config import TrainConfig
+    from marl.trainer import Trainer
+
+    def config(updates, **styles):
+        return TrainConfig.for_scenario(
+            "highway", updates=updates, checkpoint_every=1, env_version=2,
+            **{"rollout.num_workers": 0, "rollout.envs_per_worker": 1, "rollout.trajectory_length": 32,
+               "rollout.batch_size": 32, "network.hidden": 16, "network.style_hidden": 8,
+               **{f"styles.{k}": v for k, v in styles.items()}})
+
+    trainer = Trainer(config(1, empty_road=True), tmp_path, tensorboard=False)
+    try:
+        trainer.run(progress=False)
+        env = trainer.collector.workers[0].group.adapters[0].env.inner
+        assert env.sim.road.vehicles == [env.sim.vehicle]  # the ego alone
+    finally:
+        trainer.close()
+    resumed = Trainer(config(2, traffic_vehicles=3), tmp_path, resume=True, tensorboard=False)
+    try:
+        assert len(resumed.collector.workers[0].group.adapters[0].env.inner.sim.road.vehicles) == 4
+    finally:
+        resumed.close()
+    with pytest.raises(ValueError, match="empty_road leaves no other vehicle on the road"):
+        config(1, empty_road=True, traffic_vehicles=5)
+
+
 def test_the_traffic_curriculum_is_refused_where_there_is_no_traffic():
     from marl.config import TrainConfig
 
-    with pytest.raises(ValueError, match="grf-single-player has no setting for; leave it at 0"):
+    with pytest.raises(ValueError, match="grf-single-player has no setting for; leave them at 0 and false"):
         TrainConfig.for_scenario("grf-single-player", **{"styles.traffic_vehicles": 10})
     with pytest.raises(ValueError, match="traffic_vehicles must be 0"):
         TrainConfig.for_scenario("highway", **{"styles.traffic_vehicles": -1})
