@@ -9,8 +9,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 export RUN_DIR="${RUN_DIR:-runs/highway-v2}" ENV_VERSION=2 VALUE_NORM=true WORKERS="${WORKERS:-1}" ENVS="${ENVS:-4}"
 LAST="${1:-1000}"
-# traffic:last update of the stage
-STAGES=(empty:50 1:90 3:120 10:400 20:600 "0:$LAST")
+# traffic:last update of the stage. Small steps: a jump from 1 to 3 vehicles lost Speed (docs/training.md).
+STAGES=(empty:50 1:100 2:200 3:230 4:260 5:290 6:320 8:360 10:420 15:480 20:560 30:640 40:720 "0:$LAST")
 for stage in "${STAGES[@]}"; do
   traffic="${stage%%:*}" updates="${stage##*:}"
   resume=() done_updates=0
