@@ -67,7 +67,7 @@ class StyleActorCritic(nn.Module):
         if self.centralized:
             self.state_encoder = mlp([state_dim + n_ids] + [h] * config.layers)
         self.value_head = mlp([h + hs, h, n_values], final_activation=False)
-        self.value_norm = bool(getattr(config, "value_norm", False))
+        self.value_norm = config.value_norm
         if self.value_norm:
             self.register_buffer("value_loc", torch.zeros(n_values))
             self.register_buffer("value_scale", torch.ones(n_values))

@@ -16,7 +16,7 @@ for stage in "${STAGES[@]}"; do
   resume=() done_updates=0
   if [ -f "$RUN_DIR/checkpoint.pt" ]; then
     resume=(--resume)
-    done_updates=$(.venv/bin/python -c "import sys, torch; print(torch.load(sys.argv[1], weights_only=False)['update'])" \
+    done_updates=$(.venv/bin/python -c "import sys; from marl.checkpoint import load_file; print(load_file(sys.argv[1])['update'])" \
                    "$RUN_DIR/checkpoint.pt")
   fi
   if [ "$done_updates" -ge "$updates" ]; then continue; fi
