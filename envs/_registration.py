@@ -13,6 +13,8 @@ _GYMNASIUM_IDS: dict[str, dict] = {
     "lcmsp/GRFTwoPlayer-v0": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_two_player_v0"}},
     "lcmsp/GRFSinglePlayer-v1": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_single_player_v1"}},
     "lcmsp/GRFTwoPlayer-v1": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_two_player_v1"}},
+    "lcmsp/GRFSinglePlayer-v2": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_single_player_v2"}},
+    "lcmsp/GRFTwoPlayer-v2": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_two_player_v2"}},
     "lcmsp/GRF5v5-v0": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_5v5_v0"}},
     "lcmsp/GRF5v5-v1": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_5v5_v1"}},
 }

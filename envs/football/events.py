@@ -16,6 +16,11 @@ built-in-AI players alike and can be checked on recorded data):
 * **carrier move**: the ball carrier, if an agent controls it, moves with a
   direction held: ``sprint`` if sprinting, else ``dribble`` if dribbling,
   else ``run``.
+* **shot turnover** (for the v2 rewards): a possession lost after the team's
+  own detected shot (the keeper's save, a block) is flagged, and so is the
+  team's next possession won; after a shot from the penalty area (the goal
+  area included), ``shot_move`` holds the carrier's move before the shot until
+  the team owns the ball again.
 """
 
 from __future__ import annotations
@@ -57,6 +62,9 @@ class StepEvents:
     prev_mean_x: float = 0.0  # the outfield mean position one step before (the first step: this step's)
     prev_mean_y: float = 0.0
     score_margin: int = 0  # the team's goals minus the opponent's so far, this step's included
+    possession_lost_to_shot: bool = False  # a possession lost right after the team's own detected shot
+    possession_won_after_shot: bool = False  # the first possession won back after such a loss
+    shot_move: str | None = None  # after the team's shot from the penalty area: the carrier's last move before it
 
 
 @dataclass
@@ -81,6 +89,8 @@ class EventDetector:
         self._prev: list[TeamView] | None = None
         self._prev_means: list[tuple[float, float] | None] = [None, None]
         self._last_move: list[str | None] = [None, None]
+        self._shot_turnover: list[bool] = [False, False]
+        self._shot_move: list[str | None] = [None, None]
 
     def step(self, views: list[TeamView], match_over: bool) -> list[StepEvents]:
         """Events of the step that produced ``views`` (one per side); call once per env step, after reset with the first views."""
@@ -114,6 +124,9 @@ class EventDetector:
         """Possession by last touch, and the carrier's last move while the team's own ball is in flight."""
         for side, event in enumerate(events):
             event.in_possession = self._last_owner is not None and self._last_owner[0] == side
+            if event.holds_ball:
+                self._shot_move[side] = None
+            event.shot_move = self._shot_move[side]
             if event.carrier_move is not None:
                 self._last_move[side] = event.carrier_move
             elif not event.in_possession:
@@ -162,6 +175,12 @@ class EventDetector:
         else:
             events[side].possession_won = True
             events[1 - side].possession_lost = True
+            if self._last_shot_zone[1 - side] is not None:
+                events[1 - side].possession_lost_to_shot = True
+                self._shot_turnover[1 - side] = True
+            if self._shot_turnover[side]:
+                events[side].possession_won_after_shot = True
+                self._shot_turnover[side] = False
             self._last_shot_zone[1 - side] = None
 
     def _shots(self, side: int, prev: TeamView, view: TeamView, events: StepEvents) -> None:
@@ -187,4 +206,6 @@ class EventDetector:
         zone = pitch.shot_zone(release.x, release.y) or "outside"
         events.shot_zone = zone
         self._last_shot_zone[side] = zone
+        if zone != "outside":
+            self._shot_move[side] = self._last_move[side]
         self._release[side] = None

@@ -1,0 +1,87 @@
+"""Reward terms of ``grf_single_player_v2`` and ``grf_two_player_v2``: a shot from the asked zone pays.
+
+v1 (:mod:`envs.football.rewards_v1`) paid a goal from the asked zone more than holding the ball for the
+rest of the episode, yet both v1 runs stopped shooting (docs/results.md): shots per training episode fell
+from 0.35-0.48 to 0.08-0.12 within 150 updates, under either advantage normalisation. While a policy
+scores rarely, a shot is a loss on average. A missed shot hands the ball to the keeper, which costs the
+possession term and stops the move term until the ball is won back, and nothing pulls the carrier toward
+the zone before it can shoot. Under per-term advantage normalisation the dense move term's loss counts
+as much as the rare goal's gain. v2 keeps every v1 term and changes three:
+
+| term | value per step | scale | weight |
+|---|---|---|---|
+| get_possession | possessions won minus lost, not counting a possession lost right after the team's own shot, nor the next one won back | 0.1 | basic |
+| move_run, move_dribble | as v1, and after a shot from the penalty area (the goal area included) at the move the carrier used before it, until the team owns the ball again | 0.01 | w |
+| approach_goal_area, approach_penalty_area (new) | ``γ Φ(s') − Φ(s)``, ``Φ = −d`` with ``d`` the distance of the outfield mean position from the zone's rectangle over the pitch's length; ``Φ = 0`` once the episode ends | 1 | the shot style's w |
+
+So a shot from the penalty area costs no style term, a shot from the asked zone pays 0.2 as in v1, and a
+goal from it pays the rest of the episode's per-step reward and a margin on top (v1's bonus), so scoring
+beats missing, and missing from the zone costs no more than keeping the ball. The approach terms are
+potential-based (Ng, Harada and Russell, 1999): they guide the player to the zone without changing which
+policy is optimal.
+"""
+
+from __future__ import annotations
+
+import math
+
+from envs.football import pitch
+from envs.football.events import StepEvents
+from envs.football.rewards import FORMATION_AREAS, RewardTerm
+from envs.football.rewards_v1 import (_BASIC, _SHOT_SCALE, PER_STEP_SCALE, PITCH_LENGTH, SHAPING_GAMMA, _area_terms,
+                                      _shot_term, max_step_reward)
+
+# Each shot zone's rectangle for the approach terms: (x from which it starts, half its width).
+ZONE_RECTANGLES = {"goal_area": (pitch.GOAL_AREA_X, pitch.GOAL_AREA_HALF_WIDTH),
+                   "penalty_area": (pitch.PENALTY_AREA_X, pitch.PENALTY_AREA_HALF_WIDTH)}
+
+
+def zone_distance(x: float, y: float, zone: str) -> float:
+    """Distance from (x, y) to the shot zone's rectangle, in pitch units (0 inside it)."""
+    start, half_width = ZONE_RECTANGLES[zone]
+    return math.hypot(max(start - x, 0.0), max(abs(y) - half_width, 0.0))
+
+
+def _approach_term(zone: str) -> RewardTerm:
+    def value(events: StepEvents) -> float:
+        before = -zone_distance(events.prev_mean_x, events.prev_mean_y, zone) / PITCH_LENGTH
+        after = 0.0 if events.match_over else -zone_distance(events.mean_x, events.mean_y, zone) / PITCH_LENGTH
+        return SHAPING_GAMMA * after - before
+    return RewardTerm(f"approach_{zone}", value, 1.0, f"shot_{zone}")
+
+
+def _possession(events: StepEvents) -> float:
+    won = events.possession_won and not events.possession_won_after_shot
+    lost = events.possession_lost and not events.possession_lost_to_shot
+    return float(won) - float(lost)
+
+
+def _move_term(kind: str) -> RewardTerm:
+    return RewardTerm(f"move_{kind}", lambda e: float(kind in (e.carrier_move, e.flight_move, e.shot_move)),
+                      PER_STEP_SCALE, f"move_{kind}")
+
+
+_BASIC_V2 = tuple(RewardTerm("get_possession", _possession, term.scale) if term.name == "get_possession" else term
+                  for term in _BASIC)
+_SHOTS = tuple(term for zone in ("goal_area", "penalty_area")
+               for term in (_shot_term(zone, _SHOT_SCALE, max_step_reward(3)), _approach_term(zone)))
+_MOVES = tuple(_move_term(kind) for kind in ("run", "dribble"))
+
+TERMS_SINGLE_PLAYER_V2: tuple[RewardTerm, ...] = (
+    *_BASIC_V2,
+    *_area_terms("area_x", "x", {area: area for area in pitch.AREA_X}),
+    *_area_terms("area_y", "y", {area: area for area in pitch.AREA_Y}),
+    *_SHOTS,
+    *_MOVES,
+)
+"""``grf_single_player_v2``'s terms: v1's, with the changes of the module docstring."""
+
+TERMS_TWO_PLAYER_V2: tuple[RewardTerm, ...] = (
+    *_BASIC_V2,
+    RewardTerm("hold_ball", lambda e: float(e.in_possession), PER_STEP_SCALE, "hold_ball"),
+    RewardTerm("pass", lambda e: float(e.pass_completed), 0.3, "pass"),
+    *_area_terms("formation", "x", FORMATION_AREAS),
+    *_SHOTS,
+    *_MOVES,
+)
+"""``grf_two_player_v2``'s terms: v1's, with the changes of the module docstring."""
