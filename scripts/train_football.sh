@@ -4,7 +4,8 @@
 # The run folder (checkpoints/<scenario>) holds checkpoint.pt (to resume), policy.pt (to act),
 # progress.jsonl and TensorBoard logs. Settings that differ from Table 6, chosen for a 2-core machine:
 # Adam beta1 0.9, 4 epochs, learning rate 3e-4, batch 4,096 agent transitions.
-# The small scenarios train on their v1 envs (docs/football.md) with gamma 0.995 (the v1 shaping
+# The small scenarios train on their v1 envs (docs/football.md; ENV_VERSION=2: the v2 envs, where a shot from
+# the penalty area costs no style term, same recipe) with gamma 0.995 (the v1 shaping
 # terms' discount; the paper uses 0.999), entropy 0.02 (the paper's) annealed to 0.01 over 300
 # updates, the per-term critic, half of the episodes on evaluation-like styles and, for the shot styles,
 # half of their episodes starting in the attacking part of the pitch (ATTACK_START, a curriculum: lower it
