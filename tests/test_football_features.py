@@ -359,3 +359,48 @@ def test_active_area_follows_the_boundary_rule(position, third, channel):
     raw = _hand_raw(left_team=np.array([LEFT5[0], position, *LEFT5[2:]]))
     area = _encode(raw, 0)[0][0][_offsets(5)["active_area"]:][:6]
     assert area.tolist() == [float(i == third) for i in range(3)] + [float(i == channel) for i in range(3)]
+
+
+def test_the_one_agent_encoder_gives_the_vectorised_encoders_values_on_real_play():
+    """Single-player teams take a plain-Python path (``_encode_one``); it must give exactly the numbers
+    of the vectorised path, over real engine play with random legal actions (set pieces included)."""
+    from envs.registry import parallel_env
+
+    env = parallel_env("grf_single_player_v1")
+    agent = env.possible_agents[0]
+    rng = np.random.default_rng(0)
+    observations, _ = env.reset(seed=0)
+    encoder, compared = env._encoder, 0
+    try:
+        for step in range(600):
+            legal = np.flatnonzero(observations[agent]["action_mask"])
+            observations, _, terminations, _, _ = env.step({agent: int(rng.choice(legal))})
+            view = env._views[0]  # team_0 plays on the left in the small scenarios
+            one, one_mask = encoder._encode_one(view)
+            many, many_mask = encoder._encode_many(view)
+            np.testing.assert_array_equal(one, many, err_msg=f"step {step}")
+            np.testing.assert_array_equal(one_mask, many_mask, err_msg=f"step {step}")
+            assert one.dtype == many.dtype and one_mask.dtype == many_mask.dtype
+            compared += 1
+            if terminations[agent]:
+                observations, _ = env.reset(seed=step)
+    finally:
+        env.close()
+    assert compared == 600
+
+
+@pytest.mark.parametrize("sticky", [[0] * 10, [1, 0, 0, 0, 0, 0, 0, 0, 1, 0], [0, 0, 0, 1, 0, 0, 0, 0, 0, 1]],
+                         ids=["idle", "sprinting", "dribbling"])
+@pytest.mark.parametrize("game_mode", [0, 3])
+def test_the_one_agent_encoder_gives_the_vectorised_encoders_values_on_crafted_views(sticky, game_mode):
+    for seed in range(3):
+        for owned_team, owned_player in ((-1, -1), (0, 1), (1, 1), (0, 0)):
+            raw = crafted(2, seed, ball_owned_team=owned_team, ball_owned_player=owned_player)
+            raw["game_mode"] = game_mode
+            raw["left_agent_sticky_actions"] = [np.array(sticky, dtype=np.uint8)]
+            raw["right_agent_sticky_actions"] = [np.array(sticky, dtype=np.uint8)]
+            encoder = FeatureEncoder(FeatureLayout(2, 2), DURATION)
+            for side in (0, 1):
+                view = team_view(raw, side)
+                for got, expected in zip(encoder._encode_one(view), encoder._encode_many(view)):
+                    np.testing.assert_array_equal(got, expected)

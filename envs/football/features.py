@@ -90,6 +90,12 @@ class FeatureLayout:
 
 
 _OWNER_SLOT = {OWNER_NONE: 0, OWNER_OWN: 1, OWNER_OPP: 2}
+# The scales as Python floats, for the one-agent encoder (the same numbers the arrays hold).
+_PX, _PY = POS_SCALE.tolist()
+_RX, _RY = REL_SCALE.tolist()
+_BX, _BY, _BZ = BALL_POS_SCALE.tolist()
+_BDX, _BDY, _BDZ = BALL_DIR_SCALE.tolist()
+_KICKS = (A_LONG_PASS, A_HIGH_PASS, A_SHORT_PASS, A_SHOT)
 
 
 class FeatureEncoder:
@@ -200,8 +206,17 @@ class FeatureEncoder:
 
         Written group by group into one preallocated array: this runs for every
         team at every step, so it avoids temporaries and concatenations, and the
-        values shared by the team's agents go in with one assignment.
+        values shared by the team's agents go in with one assignment. A team of
+        one agent (the single-player scenario) takes :meth:`_encode_one`, which
+        gives the same values from plain Python floats: at that size numpy's
+        per-call cost is most of the time.
         """
+        if len(view.controlled) == 1:
+            return self._encode_one(view)
+        return self._encode_many(view)
+
+    def _encode_many(self, view: TeamView) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`encode` for any number of agents, vectorised over them."""
         c = view.controlled
         k = len(c)
         rows = self._rows[k]
@@ -255,6 +270,86 @@ class FeatureEncoder:
         if self.layout.n_own - 1 >= 2:
             out[:, at["team_spacing"]] = self.spacing(view)
         return out, mask
+
+    def _encode_one(self, view: TeamView) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`encode` for a team with one agent, computed in the same order and precision."""
+        me_index = int(view.controlled[0])
+        own_pos, opp_pos = view.own_pos.tolist(), view.opp_pos.tolist()
+        own_dir, opp_dir = view.own_dir.tolist(), view.opp_dir.tolist()
+        own_tired, opp_tired = view.own_tired.tolist(), view.opp_tired.tolist()
+        bx, by, bz = view.ball.tolist()
+        mx, my = own_pos[me_index]
+        sticky = view.sticky[0].tolist()
+        owns = view.owner == OWNER_OWN and view.owner_player == me_index
+
+        def block(pos, direction, tired):
+            px, py = pos
+            rx, ry = px - mx, py - my
+            dx, dy = direction[0] * DIR_SCALE, direction[1] * DIR_SCALE
+            return [px * _PX, py * _PY, rx * _RX, ry * _RY, dx, dy, math.sqrt(dx * dx + dy * dy),
+                    math.sqrt(rx * rx + ry * ry) * 0.5, tired]
+
+        def ball_distance(pos):
+            dx, dy = pos[0] - bx, pos[1] - by
+            return math.sqrt(dx * dx + dy * dy)
+
+        own_ball = [ball_distance(pos) for pos in own_pos]
+        opp_ball = [ball_distance(pos) for pos in opp_pos]
+        my_ball = own_ball[me_index]
+        others = [j for j in range(len(own_pos)) if j != me_index]
+        mates = [block(own_pos[j], own_dir[j], own_tired[j]) for j in others]
+        opponents = [block(opp_pos[j], opp_dir[j], opp_tired[j]) for j in range(len(opp_pos))]
+        mine = block(own_pos[me_index], own_dir[me_index], own_tired[me_index])
+
+        role = [0.0] * N_ROLES
+        role[int(view.own_roles[me_index])] = 1.0
+        owner = [0.0, 0.0, 0.0]
+        owner[_OWNER_SLOT[view.owner]] = 1.0
+        bdx, bdy, bdz = view.ball_dir.tolist()
+        bdx = min(max(bdx * _BDX, -BALL_DIR_CLIP), BALL_DIR_CLIP)
+        bdy = min(max(bdy * _BDY, -BALL_DIR_CLIP), BALL_DIR_CLIP)
+        bdz = min(max(bdz * _BDZ, -BALL_DIR_CLIP), BALL_DIR_CLIP)
+        modes = [0.0] * len(GAME_MODES)
+        modes[view.game_mode] = 1.0
+
+        mask = [1] * N_ACTIONS
+        can_kick = int(owns or (view.owner == OWNER_NONE and my_ball < KICK_REACH))
+        for action in _KICKS:
+            mask[action] = can_kick
+        sprinting, dribbling = sticky[STICKY_SPRINT] > 0, sticky[STICKY_DRIBBLE] > 0
+        mask[A_SLIDING] = int(view.owner != OWNER_OWN and view.game_mode == 0)
+        mask[A_SPRINT], mask[A_RELEASE_SPRINT] = int(not sprinting), int(sprinting)
+        mask[A_DRIBBLE], mask[A_RELEASE_DRIBBLE] = int(owns and not dribbling), int(dribbling)
+        mask[A_RELEASE_DIRECTION] = int(any(value > 0 for value in sticky[:8]))
+
+        third, channel = [0.0] * 3, [0.0] * 3
+        third[int(mx >= -pitch.THIRD_X) + int(mx >= pitch.THIRD_X)] = 1.0
+        channel[int(my >= -pitch.CHANNEL_Y) + int(my >= pitch.CHANNEL_Y)] = 1.0
+
+        values = [
+            # controlling player
+            mine[0], mine[1], mine[4], mine[5], mine[6], *role, mine[8], float(owns), my_ball * 0.5,
+            math.sqrt((mx - 1.0) * (mx - 1.0) + my * my) * 0.5,
+            # ball
+            bx * _BX, by * _BY, bz * _BZ, bdx, bdy, bdz, math.hypot(bdx, bdy), *view.ball_rot.tolist(),
+            (bx - mx) * _RX, (by - my) * _RY, my_ball * 0.5, *owner, float(owns), float(pitch.in_penalty_area(bx, by)),
+            *(value for mate in mates for value in mate),
+            *(min(mates, key=lambda b: b[7]) if mates else []),
+            *(value for opponent in opponents for value in opponent),
+            *min(opponents, key=lambda b: b[7]),
+            *mask,
+            view.steps_left / self.game_duration, min(view.score_own, 10) / 10.0, min(view.score_opp, 10) / 10.0,
+            *modes,
+            *self._offside(view),
+            *view.own_yellow.tolist(), *view.opp_yellow.tolist(),
+            *(~view.own_active).tolist(), *(~view.opp_active).tolist(),
+            *sticky,
+            *(own_ball[j] * 0.5 for j in others), *(distance * 0.5 for distance in opp_ball),
+            *third, *channel,
+        ]
+        if self.layout.n_own - 1 >= 2:
+            values.append(self.spacing(view))
+        return np.array([values], dtype=np.float32), np.array([mask], dtype=np.int8)
 
     def state(self, view: TeamView) -> np.ndarray:
         """The global state from the team's side: every player, the ball, possession and the match."""
