@@ -170,14 +170,6 @@ class FeatureEncoder:
         mask[:, A_RELEASE_DIRECTION] = sticky[:, :8].any(axis=1)
         return mask
 
-    def match_state(self, view: TeamView) -> np.ndarray:
-        out = np.zeros(3 + len(GAME_MODES))
-        out[0] = view.steps_left / self.game_duration
-        out[1] = min(view.score_own, 10) / 10.0
-        out[2] = min(view.score_opp, 10) / 10.0
-        out[3 + view.game_mode] = 1.0
-        return out
-
     # ------------------------------------------------------------- encode
     def _common_values(self, view: TeamView, opp_ball_dist: np.ndarray) -> list[float]:
         """The values of ``self._common``, in its order, as Python floats (cheaper than many small numpy writes)."""
@@ -352,17 +344,29 @@ class FeatureEncoder:
         return np.array([values], dtype=np.float32), np.array([mask], dtype=np.int8)
 
     def state(self, view: TeamView) -> np.ndarray:
-        """The global state from the team's side: every player, the ball, possession and the match."""
-        def team(pos, direction, tired, active, yellow):
-            return np.concatenate([pos * POS_SCALE, direction * DIR_SCALE, tired[:, None], active[:, None],
-                                   yellow[:, None]], axis=1).reshape(-1)
+        """The global state from the team's side: every player, the ball, possession and the match.
 
-        owner_one_hot = np.zeros(3)
-        owner_one_hot[_OWNER_SLOT[view.owner]] = 1.0
-        return np.concatenate([
-            team(view.own_pos, view.own_dir, view.own_tired, view.own_active, view.own_yellow),
-            team(view.opp_pos, view.opp_dir, view.opp_tired, view.opp_active, view.opp_yellow),
-            view.ball * BALL_POS_SCALE,
-            np.clip(view.ball_dir * BALL_DIR_SCALE, -BALL_DIR_CLIP, BALL_DIR_CLIP), view.ball_rot,
-            owner_one_hot, self.match_state(view),
-        ]).astype(np.float32)
+        Per player (own team first): position (2), displacement (2), tiredness, active, yellow card; then
+        the ball's position (3), its clipped displacement (3) and rotation (3), the owner one-hot and the
+        match state. Built from Python floats, as for one agent's features: at these sizes numpy's
+        per-call cost is most of the time.
+        """
+        values: list[float] = []
+        for pos, direction, tired, active, yellow in (
+                (view.own_pos, view.own_dir, view.own_tired, view.own_active, view.own_yellow),
+                (view.opp_pos, view.opp_dir, view.opp_tired, view.opp_active, view.opp_yellow)):
+            for (x, y), (dx, dy), t, a, c in zip(pos.tolist(), direction.tolist(), tired.tolist(), active.tolist(),
+                                                 yellow.tolist()):
+                values += (x * _PX, y * _PY, dx * DIR_SCALE, dy * DIR_SCALE, t, float(a), float(c))
+        bx, by, bz = view.ball.tolist()
+        bdx, bdy, bdz = view.ball_dir.tolist()
+        owner = [0.0, 0.0, 0.0]
+        owner[_OWNER_SLOT[view.owner]] = 1.0
+        modes = [0.0] * len(GAME_MODES)
+        modes[view.game_mode] = 1.0
+        values += (bx * _BX, by * _BY, bz * _BZ,
+                   min(max(bdx * _BDX, -BALL_DIR_CLIP), BALL_DIR_CLIP), min(max(bdy * _BDY, -BALL_DIR_CLIP), BALL_DIR_CLIP),
+                   min(max(bdz * _BDZ, -BALL_DIR_CLIP), BALL_DIR_CLIP), *view.ball_rot.tolist(), *owner,
+                   view.steps_left / self.game_duration, min(view.score_own, 10) / 10.0, min(view.score_opp, 10) / 10.0,
+                   *modes)
+        return np.array(values, dtype=np.float32)
