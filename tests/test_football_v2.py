@@ -102,10 +102,25 @@ def test_the_approach_term_is_the_discounted_potential_difference_weighted_by_th
         pytest.approx((start - 0.3) / 2, abs=1e-6)
 
 
-def test_v2_keeps_every_v1_term_and_adds_the_approach_terms():
+def test_the_goal_bonus_is_a_term_of_its_own_and_pays_what_v1s_shot_term_paid():
+    goal = StepEvents(goals_for=1, goal_shot_zone="penalty_area", steps_left=300, match_over=True)
+    style = {"shot_penalty_area": 1}
+    # v1 paid 0.03 x 300 + 1 = 10 in its shot term; v2 pays it in scored_penalty_area.
+    assert term(SINGLE_V1, GRF_SINGLE_PLAYER, style, goal, "shot_penalty_area") == pytest.approx(10.0)
+    assert term(SINGLE, GRF_SINGLE_PLAYER, style, goal, "scored_penalty_area") == pytest.approx(10.0)
+    assert term(SINGLE, GRF_SINGLE_PLAYER, style, goal, "shot_penalty_area") == 0.0
+    assert term(SINGLE, GRF_SINGLE_PLAYER, {"shot_goal_area": 1}, goal, "scored_goal_area") == 0.0
+    assert term(TWO, GRF_TWO_PLAYER, style, goal, "scored_penalty_area") == pytest.approx(10.0)
+    shot = StepEvents(shot_zone="penalty_area")
+    assert term(SINGLE, GRF_SINGLE_PLAYER, style, shot, "shot_penalty_area") == pytest.approx(0.2)
+    assert term(SINGLE, GRF_SINGLE_PLAYER, {}, shot, "shot_penalty_area") == 0.0
+
+
+def test_v2_keeps_every_v1_term_and_adds_the_approach_and_scored_terms():
     for v1, v2 in ((TERMS_SINGLE_PLAYER_V1, TERMS_SINGLE_PLAYER_V2), (TERMS_TWO_PLAYER_V1, TERMS_TWO_PLAYER_V2)):
         names_v1, names_v2 = [t.name for t in v1], [t.name for t in v2]
-        assert set(names_v2) - set(names_v1) == {"approach_goal_area", "approach_penalty_area"}
+        assert set(names_v2) - set(names_v1) == {"approach_goal_area", "approach_penalty_area", "scored_goal_area",
+                                                 "scored_penalty_area"}
         assert set(names_v1) <= set(names_v2)
     # Without a shot, v2 pays what v1 pays.
     plain = StepEvents(possession_won=True, carrier_move="run", mean_x=0.1, prev_mean_x=0.0)

@@ -6,17 +6,22 @@ from 0.35-0.48 to 0.08-0.12 within 150 updates, under either advantage normalisa
 scores rarely, a shot is a loss on average. A missed shot hands the ball to the keeper, which costs the
 possession term and stops the move term until the ball is won back, and nothing pulls the carrier toward
 the zone before it can shoot. Under per-term advantage normalisation the dense move term's loss counts
-as much as the rare goal's gain. v2 keeps every v1 term and changes three:
+as much as the rare goal's gain, and the shot term's own spread is the goal bonus's, so a shot that
+does not score barely counts. v2 keeps every v1 term and changes four:
 
 | term | value per step | scale | weight |
 |---|---|---|---|
 | get_possession | possessions won minus lost, not counting a possession lost right after the team's own shot, nor the next one won back | 0.1 | basic |
 | move_run, move_dribble | as v1, and after a shot from the penalty area (the goal area included) at the move the carrier used before it, until the team owns the ball again | 0.01 | w |
+| shot_goal_area, shot_penalty_area | shots from the zone (v1's term without its goal bonus) | 0.2 | w |
+| scored_goal_area, scored_penalty_area (new) | on a goal whose last shot came from the zone, ``R · steps left + M`` (v1's bonus) | 1 | the shot style's w |
 | approach_goal_area, approach_penalty_area (new) | ``γ Φ(s') − Φ(s)``, ``Φ = −d`` with ``d`` the distance of the outfield mean position from the zone's rectangle over the pitch's length; ``Φ = 0`` once the episode ends | 1 | the shot style's w |
 
 So a shot from the penalty area costs no style term, a shot from the asked zone pays 0.2 as in v1, and a
 goal from it pays the rest of the episode's per-step reward and a margin on top (v1's bonus), so scoring
-beats missing, and missing from the zone costs no more than keeping the ball. The approach terms are
+beats missing, and missing from the zone costs no more than keeping the ball. The bonus is a term of its
+own, so that with each term's advantage standardised on its own (the recipe's ``per_term``) a shot from
+the zone is a clear signal even while goals are rare. The approach terms are
 potential-based (Ng, Harada and Russell, 1999): they guide the player to the zone without changing which
 policy is optimal.
 """
@@ -28,8 +33,8 @@ import math
 from envs.football import pitch
 from envs.football.events import StepEvents
 from envs.football.rewards import FORMATION_AREAS, RewardTerm
-from envs.football.rewards_v1 import (_BASIC, _SHOT_SCALE, PER_STEP_SCALE, PITCH_LENGTH, SHAPING_GAMMA, _area_terms,
-                                      _shot_term, max_step_reward)
+from envs.football.rewards_v1 import (_BASIC, _SHOT_SCALE, GOAL_MARGIN, PER_STEP_SCALE, PITCH_LENGTH, SHAPING_GAMMA,
+                                      _area_terms, max_step_reward)
 
 # Each shot zone's rectangle for the approach terms: (x from which it starts, half its width).
 ZONE_RECTANGLES = {"goal_area": (pitch.GOAL_AREA_X, pitch.GOAL_AREA_HALF_WIDTH),
@@ -50,6 +55,16 @@ def _approach_term(zone: str) -> RewardTerm:
     return RewardTerm(f"approach_{zone}", value, 1.0, f"shot_{zone}")
 
 
+def _shot_terms(zone: str, step_reward: float) -> tuple[RewardTerm, RewardTerm]:
+    """A shot from the zone, and the bonus of a goal whose last shot came from it, as two terms."""
+    def scored(events: StepEvents) -> float:
+        if events.goals_for > 0 and events.goal_shot_zone == zone:
+            return step_reward * events.steps_left + GOAL_MARGIN
+        return 0.0
+    return (RewardTerm(f"shot_{zone}", lambda e: float(e.shot_zone == zone), _SHOT_SCALE, f"shot_{zone}"),
+            RewardTerm(f"scored_{zone}", scored, 1.0, f"shot_{zone}"))
+
+
 def _possession(events: StepEvents) -> float:
     won = events.possession_won and not events.possession_won_after_shot
     lost = events.possession_lost and not events.possession_lost_to_shot
@@ -64,7 +79,7 @@ def _move_term(kind: str) -> RewardTerm:
 _BASIC_V2 = tuple(RewardTerm("get_possession", _possession, term.scale) if term.name == "get_possession" else term
                   for term in _BASIC)
 _SHOTS = tuple(term for zone in ("goal_area", "penalty_area")
-               for term in (_shot_term(zone, _SHOT_SCALE, max_step_reward(3)), _approach_term(zone)))
+               for term in (*_shot_terms(zone, max_step_reward(3)), _approach_term(zone)))
 _MOVES = tuple(_move_term(kind) for kind in ("run", "dribble"))
 
 TERMS_SINGLE_PLAYER_V2: tuple[RewardTerm, ...] = (
