@@ -176,7 +176,8 @@ class FootballAdapter:
         if styles:
             options["styles"] = {team: style for team, style in styles.items() if team in self.env.teams}
         self._obs, _ = self.env.reset(seed=seed, options=options)
-        self._terms = {team: {} for team in self.env.teams}
+        # Each team's summed terms (mean over its players), in term_names order.
+        self._terms = {team: np.zeros(len(self.term_names)) for team in self.env.teams}
         self._steps = 0
         return self._arrays(self._obs)
 
@@ -186,15 +187,14 @@ class FootballAdapter:
         self._steps += 1
         reward_array = np.array([rewards.get(agent, 0.0) for agent in self.slots], dtype=np.float32)
         term_array = np.zeros((self.n_slots, len(self.term_names)), dtype=np.float32)
-        for index, agent in enumerate(self.slots):
-            if agent in infos:
-                terms = infos[agent]["reward_terms"]
-                term_array[index] = [terms[name] for name in self.term_names]
         players = self._grf.outfield_per_team
-        for agent, info in infos.items():
-            sums = self._terms[info["team"]]
-            for name, value in info["reward_terms"].items():
-                sums[name] = sums.get(name, 0.0) + value / players
+        for index, agent in enumerate(self.slots):
+            info = infos.get(agent)
+            if info is not None:
+                # The env builds reward_terms in its rewards.names order, which term_names is.
+                values = np.fromiter(info["reward_terms"].values(), dtype=np.float64, count=len(self.term_names))
+                term_array[index] = values
+                self._terms[info["team"]] += values / players
         done = not self.env.agents
         summary = None
         if done:
@@ -202,7 +202,8 @@ class FootballAdapter:
             summary = EpisodeSummary(
                 mode=self._mode, steps=self._steps,
                 style={team: self.env.style(f"{team}_player_0") for team in self.env.teams},
-                term_returns=self._terms, metrics=metrics,
+                term_returns={team: dict(zip(self.term_names, sums.tolist())) for team, sums in self._terms.items()},
+                metrics=metrics,
                 result={team: int(np.sign(m["score"] - m["goals_conceded"])) for team, m in metrics.items()},
                 records={team: self.env.team_stats(team).to_json() for team in metrics},
             )
