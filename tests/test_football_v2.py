@@ -77,6 +77,21 @@ def test_a_shot_from_outside_the_penalty_area_keeps_possession_neutral_but_stops
     assert term(SINGLE, GRF_SINGLE_PLAYER, STYLE, held, "move_run") == 0.0
 
 
+def test_a_loss_after_the_shooter_gathered_the_rebound_costs_as_any_loss():
+    left, right = [(-1.0, 0.0), (0.8, 0.0)], [(1.0, 0.0), (0.3, 0.2)]
+    events = _events([
+        raw_observation(left, right, ball=(0.8, 0.0, 0.1), owned_team=0, owned_player=1, left_sticky=RUNNING),
+        raw_observation(left, right, ball=(0.84, 0.0, 0.1), ball_direction=(0.05, 0.0, 0.0)),  # the shot
+        raw_observation(left, right, ball=(0.9, 0.0, 0.1), owned_team=0, owned_player=1),  # the rebound, ours
+        raw_observation(left, right, ball=(0.9, 0.0, 0.1), owned_team=1, owned_player=1),  # tackled
+    ])
+    assert events[1].shot_zone == "penalty_area"
+    lost = events[-1]
+    assert lost.possession_lost and not lost.possession_lost_to_shot
+    assert term(SINGLE, GRF_SINGLE_PLAYER, STYLE, lost, "get_possession") == pytest.approx(-0.1)
+    assert lost.shot_move is None
+
+
 @pytest.mark.parametrize("x, y, zone, expected", [
     (0.8, 0.0, "penalty_area", 0.0), (0.686, 0.249, "penalty_area", 0.0), (0.5, 0.0, "penalty_area", 0.186),
     (0.686, 0.349, "penalty_area", 0.1), (0.8, 0.0, "goal_area", 0.095), (0.895, -0.213, "goal_area", 0.1),

@@ -17,8 +17,8 @@ built-in-AI players alike and can be checked on recorded data):
   direction held: ``sprint`` if sprinting, else ``dribble`` if dribbling,
   else ``run``.
 * **shot turnover** (for the v2 rewards): a possession lost after the team's
-  own detected shot (the keeper's save, a block) is flagged, and so is the
-  team's next possession won; after a shot from the penalty area (the goal
+  own detected shot, before any of its players touched the ball again (the
+  keeper's save, a block), is flagged, and so is the team's next possession won; after a shot from the penalty area (the goal
   area included), ``shot_move`` holds the carrier's move before the shot until
   the team owns the ball again.
 """
@@ -90,6 +90,7 @@ class EventDetector:
         self._prev_means: list[tuple[float, float] | None] = [None, None]
         self._last_move: list[str | None] = [None, None]
         self._shot_turnover: list[bool] = [False, False]
+        self._shot_in_play: list[bool] = [False, False]  # a detected shot the team has not touched since
         self._shot_move: list[str | None] = [None, None]
 
     def step(self, views: list[TeamView], match_over: bool) -> list[StepEvents]:
@@ -126,6 +127,7 @@ class EventDetector:
             event.in_possession = self._last_owner is not None and self._last_owner[0] == side
             if event.holds_ball:
                 self._shot_move[side] = None
+                self._shot_in_play[side] = False
             event.shot_move = self._shot_move[side]
             if event.carrier_move is not None:
                 self._last_move[side] = event.carrier_move
@@ -175,8 +177,9 @@ class EventDetector:
         else:
             events[side].possession_won = True
             events[1 - side].possession_lost = True
-            if self._last_shot_zone[1 - side] is not None:
+            if self._shot_in_play[1 - side]:
                 events[1 - side].possession_lost_to_shot = True
+                self._shot_in_play[1 - side] = False
                 self._shot_turnover[1 - side] = True
             if self._shot_turnover[side]:
                 events[side].possession_won_after_shot = True
@@ -206,6 +209,7 @@ class EventDetector:
         zone = pitch.shot_zone(release.x, release.y) or "outside"
         events.shot_zone = zone
         self._last_shot_zone[side] = zone
+        self._shot_in_play[side] = True
         if zone != "outside":
             self._shot_move[side] = self._last_move[side]
         self._release[side] = None
