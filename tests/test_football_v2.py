@@ -126,9 +126,31 @@ def test_the_goal_bonus_is_a_term_of_its_own_and_pays_what_v1s_shot_term_paid():
     assert term(SINGLE, GRF_SINGLE_PLAYER, style, goal, "shot_penalty_area") == 0.0
     assert term(SINGLE, GRF_SINGLE_PLAYER, {"shot_goal_area": 1}, goal, "scored_goal_area") == 0.0
     assert term(TWO, GRF_TWO_PLAYER, style, goal, "scored_penalty_area") == pytest.approx(10.0)
-    shot = StepEvents(shot_zone="penalty_area")
+    shot = StepEvents(shot_zone="penalty_area", steps_left=300)
     assert term(SINGLE, GRF_SINGLE_PLAYER, style, shot, "shot_penalty_area") == pytest.approx(0.2)
     assert term(SINGLE, GRF_SINGLE_PLAYER, {}, shot, "shot_penalty_area") == 0.0
+
+
+def test_the_first_shot_from_the_asked_zone_pays_the_rest_of_the_episodes_style_reward():
+    first = StepEvents(shot_zone="penalty_area", first_zone_shot=True, steps_left=300)
+    # 0.2 for the shot and R x 300 = 0.03 x 300 = 9, what holding three styles for the rest could pay.
+    assert term(SINGLE, GRF_SINGLE_PLAYER, {"shot_penalty_area": 1}, first, "shot_penalty_area") == pytest.approx(9.2)
+    assert term(SINGLE, GRF_SINGLE_PLAYER, {"shot_goal_area": 1}, first, "shot_goal_area") == 0.0
+    # Scoring from it still beats missing it: the goal adds R x steps left + 1 and ends the episode.
+    goal = StepEvents(goals_for=1, goal_shot_zone="penalty_area", steps_left=298, match_over=True)
+    assert term(SINGLE, GRF_SINGLE_PLAYER, {"shot_penalty_area": 1}, goal, "scored_penalty_area") > 0.03 * 298
+
+
+def test_only_the_first_shot_from_each_zone_is_flagged():
+    left, right = [(-1.0, 0.0), (0.8, 0.0)], [(1.0, 0.0), (0.3, 0.2)]
+    carry = raw_observation(left, right, ball=(0.8, 0.0, 0.1), owned_team=0, owned_player=1)
+    kick = raw_observation(left, right, ball=(0.84, 0.0, 0.1), ball_direction=(0.05, 0.0, 0.0))
+    far = [(-1.0, 0.0), (0.95, 0.0)]
+    carry_close = raw_observation(far, right, ball=(0.95, 0.0, 0.1), owned_team=0, owned_player=1)
+    kick_close = raw_observation(far, right, ball=(0.97, 0.0, 0.1), ball_direction=(0.05, 0.0, 0.0))
+    events = _events([carry, kick, carry, kick, carry_close, kick_close])
+    shots = [(e.shot_zone, e.first_zone_shot) for e in events if e.shot_zone]
+    assert shots == [("penalty_area", True), ("penalty_area", False), ("goal_area", True)]
 
 
 def test_v2_keeps_every_v1_term_and_adds_the_approach_and_scored_terms():

@@ -20,7 +20,8 @@ built-in-AI players alike and can be checked on recorded data):
   own detected shot, before any of its players touched the ball again (the
   keeper's save, a block), is flagged, and so is the team's next possession won; after a shot from the penalty area (the goal
   area included), ``shot_move`` holds the carrier's move before the shot until
-  the team owns the ball again.
+  the team owns the ball again; ``first_zone_shot`` marks the team's first
+  shot of the episode from each zone.
 """
 
 from __future__ import annotations
@@ -65,6 +66,7 @@ class StepEvents:
     possession_lost_to_shot: bool = False  # a possession lost right after the team's own detected shot
     possession_won_after_shot: bool = False  # the first possession won back after such a loss
     shot_move: str | None = None  # after the team's shot from the penalty area: the carrier's last move before it
+    first_zone_shot: bool = False  # this step's shot is the team's first of the episode from its zone
 
 
 @dataclass
@@ -91,6 +93,7 @@ class EventDetector:
         self._last_move: list[str | None] = [None, None]
         self._shot_turnover: list[bool] = [False, False]
         self._shot_in_play: list[bool] = [False, False]  # a detected shot the team has not touched since
+        self._zones_shot_from: list[set[str]] = [set(), set()]
         self._shot_move: list[str | None] = [None, None]
 
     def step(self, views: list[TeamView], match_over: bool) -> list[StepEvents]:
@@ -210,6 +213,9 @@ class EventDetector:
         events.shot_zone = zone
         self._last_shot_zone[side] = zone
         self._shot_in_play[side] = True
+        if zone not in self._zones_shot_from[side]:
+            self._zones_shot_from[side].add(zone)
+            events.first_zone_shot = True
         if zone != "outside":
             self._shot_move[side] = self._last_move[side]
         self._release[side] = None
