@@ -124,7 +124,9 @@ def test_the_goal_bonus_is_a_term_of_its_own_and_pays_what_v1s_shot_term_paid():
     assert term(SINGLE_V1, GRF_SINGLE_PLAYER, style, goal, "shot_penalty_area") == pytest.approx(10.0)
     assert term(SINGLE, GRF_SINGLE_PLAYER, style, goal, "scored_penalty_area") == pytest.approx(10.0)
     assert term(SINGLE, GRF_SINGLE_PLAYER, style, goal, "shot_penalty_area") == 0.0
-    assert term(SINGLE, GRF_SINGLE_PLAYER, {"shot_goal_area": 1}, goal, "scored_goal_area") == 0.0
+    # A goal from elsewhere keeps the rest of the episode's style reward (0.03 x 300), without the margin.
+    assert term(SINGLE, GRF_SINGLE_PLAYER, {"shot_goal_area": 1}, goal, "scored_goal_area") == pytest.approx(9.0)
+    assert term(SINGLE, GRF_SINGLE_PLAYER, {}, goal, "scored_penalty_area") == 0.0
     assert term(TWO, GRF_TWO_PLAYER, style, goal, "scored_penalty_area") == pytest.approx(10.0)
     shot = StepEvents(shot_zone="penalty_area", steps_left=300)
     assert term(SINGLE, GRF_SINGLE_PLAYER, style, shot, "shot_penalty_area") == pytest.approx(0.2)

@@ -12,14 +12,16 @@ the zone before it can shoot. v2 keeps every v1 term and changes these:
 | get_possession | possessions won minus lost, not counting a possession lost to the team's own shot (before it touched the ball again), nor the next one won back | 0.1 | basic |
 | move_run, move_dribble | as v1, and after a shot from the penalty area (the goal area included) at the move the carrier used before it, until the team owns the ball again | 0.01 | w |
 | shot_goal_area, shot_penalty_area | 1 for a shot from the zone; the episode's first from the zone adds ``R · steps left / scale`` | 0.2 | w |
-| scored_goal_area, scored_penalty_area (new) | on a goal whose last shot came from the zone, ``R · steps left + M`` (v1's bonus, a term of its own) | 1 | the shot style's w |
+| scored_goal_area, scored_penalty_area (new) | on a goal, ``R · steps left``, and ``M`` more when its last shot came from the zone | 1 | the shot style's w |
 | approach_goal_area, approach_penalty_area (new) | ``γ Φ(s') − Φ(s)``, ``Φ = −d`` with ``d`` the distance of the outfield mean position from the zone's rectangle over the pitch's length; ``Φ = 0`` once the episode ends | 1 | the shot style's w |
 
 So a shot from the penalty area costs no style term. The episode's first shot from the asked zone pays
 what holding the asked styles for the rest of the episode could (``R · steps left``) and 0.2, so taking
 it beats keeping the ball even while the policy cannot score yet; later shots from the zone pay 0.2, so
-missing and shooting again cannot be farmed. A goal from the zone pays the rest of the episode's
-per-step reward and a margin on top and ends the episode, so scoring beats missing. The approach terms
+missing and shooting again cannot be farmed. While a shot style is asked, a goal pays the rest of the
+episode's per-step reward, so ending the episode by scoring never costs the style terms (in v1 a goal
+from elsewhere did, which taught a policy that was still learning where to shoot not to score at all),
+and one from the asked zone pays a margin on top, so it beats a goal from elsewhere and a miss. The approach terms
 are potential-based (Ng, Harada and Russell, 1999): they guide the player to the zone without changing
 which policy is optimal.
 """
@@ -55,16 +57,17 @@ def _approach_term(zone: str) -> RewardTerm:
 
 def _shot_terms(zone: str, step_reward: float) -> tuple[RewardTerm, RewardTerm]:
     """A shot from the zone (the episode's first also paid the rest of the episode's per-step reward), and
-    the bonus of a goal whose last shot came from it, as two terms."""
+    the goal bonus (the rest of the episode's per-step reward, and the margin when its last shot came from
+    the zone), as two terms."""
     def shot(events: StepEvents) -> float:
         if events.shot_zone != zone:
             return 0.0
         return 1.0 + (step_reward * events.steps_left / _SHOT_SCALE if events.first_zone_shot else 0.0)
 
     def scored(events: StepEvents) -> float:
-        if events.goals_for > 0 and events.goal_shot_zone == zone:
-            return step_reward * events.steps_left + GOAL_MARGIN
-        return 0.0
+        if events.goals_for <= 0:
+            return 0.0
+        return step_reward * events.steps_left + (GOAL_MARGIN if events.goal_shot_zone == zone else 0.0)
     return (RewardTerm(f"shot_{zone}", shot, _SHOT_SCALE, f"shot_{zone}"),
             RewardTerm(f"scored_{zone}", scored, 1.0, f"shot_{zone}"))
 
