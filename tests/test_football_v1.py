@@ -9,6 +9,7 @@ from envs.football.events import EventDetector, StepEvents
 from envs.football.features import FeatureEncoder, FeatureLayout
 from envs.football.rewards import RewardModel
 from envs.football.rewards_v1 import TERMS_5V5_V1, TERMS_SINGLE_PLAYER_V1, TERMS_TWO_PLAYER_V1
+from envs.football.rewards_v2 import TERMS_SINGLE_PLAYER_V2
 from envs.football.team_view import team_view
 from envs.styles import GRF_5V5, GRF_SINGLE_PLAYER, GRF_TWO_PLAYER
 from tests.football_raw import raw_observation
@@ -120,18 +121,19 @@ def test_v1_envs_pass_the_parallel_api_test_and_name_every_term(module_name):
     env.close()
 
 
-def test_trainer_trains_a_v1_football_scenario_for_one_update(tmp_path):
+@pytest.mark.parametrize("version, terms", [(1, TERMS_SINGLE_PLAYER_V1), (2, TERMS_SINGLE_PLAYER_V2)])
+def test_trainer_trains_a_v1_or_v2_football_scenario_for_one_update(tmp_path, version, terms):
     from marl.config import TrainConfig
     from marl.trainer import Trainer
 
     config = TrainConfig.for_scenario(
-        "grf-single-player", updates=1, env_version=1,
+        "grf-single-player", updates=1, env_version=version,
         **{"critic.per_term": True, "rollout.num_workers": 0, "rollout.envs_per_worker": 1,
            "rollout.trajectory_length": 16, "rollout.batch_size": 16, "network.hidden": 16, "network.style_hidden": 8})
     trainer = Trainer(config, tmp_path, tensorboard=False)
     try:
         trainer.run(progress=False)
-        assert trainer.net.value_terms == tuple(t.name for t in TERMS_SINGLE_PLAYER_V1)
+        assert trainer.net.value_terms == tuple(t.name for t in terms)
     finally:
         trainer.close()
     assert np.isfinite(trainer.history[-1].loss.value_loss)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from envs.football import pitch
@@ -187,19 +186,3 @@ def test_v2_envs_pass_the_parallel_api_test_and_name_every_term(module_name):
     assert paid["approach_penalty_area"] > 0.0 and paid["approach_goal_area"] == 0.0
     env.close()
 
-
-def test_the_cli_trains_grf_single_player_v2(tmp_path):
-    from marl.config import TrainConfig
-    from marl.trainer import Trainer
-
-    config = TrainConfig.for_scenario(
-        "grf-single-player", updates=1, env_version=2,
-        **{"critic.per_term": True, "rollout.num_workers": 0, "rollout.envs_per_worker": 1,
-           "rollout.trajectory_length": 16, "rollout.batch_size": 16, "network.hidden": 16, "network.style_hidden": 8})
-    trainer = Trainer(config, tmp_path, tensorboard=False)
-    try:
-        trainer.run(progress=False)
-        assert trainer.net.value_terms == tuple(t.name for t in TERMS_SINGLE_PLAYER_V2)
-    finally:
-        trainer.close()
-    assert np.isfinite(trainer.history[-1].loss.value_loss)
