@@ -18,10 +18,11 @@ built-in-AI players alike and can be checked on recorded data):
   else ``run``.
 * **shot turnover** (for the v2 rewards): a possession lost after the team's
   own detected shot, before any of its players touched the ball again (the
-  keeper's save, a block), is flagged, and so is the team's next possession won; after a shot from the penalty area (the goal
-  area included), ``shot_move`` holds the carrier's move before the shot until
-  the team owns the ball again; ``first_zone_shot`` marks the team's first
-  shot of the episode from each zone.
+  keeper's save, a block), is flagged, and so is the team's next possession
+  won. After a shot from the penalty area (the goal area included),
+  ``shot_move`` holds the carrier's move before the shot until the team owns
+  the ball again; ``first_zone_shot`` marks the team's first shot of the
+  episode from each zone.
 """
 
 from __future__ import annotations
@@ -63,7 +64,7 @@ class StepEvents:
     prev_mean_x: float = 0.0  # the outfield mean position one step before (the first step: this step's)
     prev_mean_y: float = 0.0
     score_margin: int = 0  # the team's goals minus the opponent's so far, this step's included
-    possession_lost_to_shot: bool = False  # a possession lost right after the team's own detected shot
+    possession_lost_to_shot: bool = False  # lost after the team's own shot, before it touched the ball again
     possession_won_after_shot: bool = False  # the first possession won back after such a loss
     shot_move: str | None = None  # after the team's shot from the penalty area: the carrier's last move before it
     first_zone_shot: bool = False  # this step's shot is the team's first of the episode from its zone
