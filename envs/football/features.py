@@ -171,25 +171,42 @@ class FeatureEncoder:
         return mask
 
     # ------------------------------------------------------------- encode
-    def _common_values(self, view: TeamView, opp_ball_dist: np.ndarray) -> list[float]:
-        """The values of ``self._common``, in its order, as Python floats (cheaper than many small numpy writes)."""
+    def _ball_values(self, view: TeamView) -> list[float]:
+        """The ball's scaled position (3), clipped displacement (3), speed across the pitch and rotation (3)."""
         bx, by, bz = view.ball.tolist()
         dx, dy, dz = view.ball_dir.tolist()
-        dx = min(max(dx * BALL_DIR_SCALE[0], -BALL_DIR_CLIP), BALL_DIR_CLIP)
-        dy = min(max(dy * BALL_DIR_SCALE[1], -BALL_DIR_CLIP), BALL_DIR_CLIP)
-        dz = min(max(dz * BALL_DIR_SCALE[2], -BALL_DIR_CLIP), BALL_DIR_CLIP)
-        owner = [0.0, 0.0, 0.0]
-        owner[_OWNER_SLOT[view.owner]] = 1.0
+        dx = min(max(dx * _BDX, -BALL_DIR_CLIP), BALL_DIR_CLIP)
+        dy = min(max(dy * _BDY, -BALL_DIR_CLIP), BALL_DIR_CLIP)
+        dz = min(max(dz * _BDZ, -BALL_DIR_CLIP), BALL_DIR_CLIP)
+        return [bx * _BX, by * _BY, bz * _BZ, dx, dy, dz, math.hypot(dx, dy), *view.ball_rot.tolist()]
+
+    def _match_values(self, view: TeamView) -> list[float]:
+        """Time left, both scores (capped at 10) and the game mode one-hot."""
         modes = [0.0] * len(GAME_MODES)
         modes[view.game_mode] = 1.0
+        return [view.steps_left / self.game_duration, min(view.score_own, 10) / 10.0, min(view.score_opp, 10) / 10.0,
+                *modes]
+
+    @staticmethod
+    def _owner_values(view: TeamView) -> list[float]:
+        owner = [0.0, 0.0, 0.0]
+        owner[_OWNER_SLOT[view.owner]] = 1.0
+        return owner
+
+    @staticmethod
+    def _card_values(view: TeamView) -> list[float]:
+        """Yellow cards, then sent off, own team first."""
+        return [*view.own_yellow.tolist(), *view.opp_yellow.tolist(),
+                *(~view.own_active).tolist(), *(~view.opp_active).tolist()]
+
+    def _common_values(self, view: TeamView, opp_ball_dist: np.ndarray) -> list[float]:
+        """The values of ``self._common``, in its order, as Python floats (cheaper than many small numpy writes)."""
+        bx, by = view.ball[:2].tolist()
         return [
-            bx * BALL_POS_SCALE[0], by * BALL_POS_SCALE[1], bz * BALL_POS_SCALE[2], dx, dy, dz, math.hypot(dx, dy),
-            *view.ball_rot.tolist(), *owner, float(pitch.in_penalty_area(bx, by)),
-            view.steps_left / self.game_duration, min(view.score_own, 10) / 10.0, min(view.score_opp, 10) / 10.0,
-            *modes,
+            *self._ball_values(view), *self._owner_values(view), float(pitch.in_penalty_area(bx, by)),
+            *self._match_values(view),
             *self._offside(view),
-            *view.own_yellow.tolist(), *view.opp_yellow.tolist(),
-            *(~view.own_active).tolist(), *(~view.opp_active).tolist(),
+            *self._card_values(view),
             *(opp_ball_dist * 0.5).tolist(),
         ]
 
@@ -269,7 +286,7 @@ class FeatureEncoder:
         own_pos, opp_pos = view.own_pos.tolist(), view.opp_pos.tolist()
         own_dir, opp_dir = view.own_dir.tolist(), view.opp_dir.tolist()
         own_tired, opp_tired = view.own_tired.tolist(), view.opp_tired.tolist()
-        bx, by, bz = view.ball.tolist()
+        bx, by = view.ball[:2].tolist()
         mx, my = own_pos[me_index]
         sticky = view.sticky[0].tolist()
         owns = view.owner == OWNER_OWN and view.owner_player == me_index
@@ -295,14 +312,6 @@ class FeatureEncoder:
 
         role = [0.0] * N_ROLES
         role[int(view.own_roles[me_index])] = 1.0
-        owner = [0.0, 0.0, 0.0]
-        owner[_OWNER_SLOT[view.owner]] = 1.0
-        bdx, bdy, bdz = view.ball_dir.tolist()
-        bdx = min(max(bdx * _BDX, -BALL_DIR_CLIP), BALL_DIR_CLIP)
-        bdy = min(max(bdy * _BDY, -BALL_DIR_CLIP), BALL_DIR_CLIP)
-        bdz = min(max(bdz * _BDZ, -BALL_DIR_CLIP), BALL_DIR_CLIP)
-        modes = [0.0] * len(GAME_MODES)
-        modes[view.game_mode] = 1.0
 
         mask = [1] * N_ACTIONS
         can_kick = int(owns or (view.owner == OWNER_NONE and my_ball < KICK_REACH))
@@ -323,18 +332,17 @@ class FeatureEncoder:
             mine[0], mine[1], mine[4], mine[5], mine[6], *role, mine[8], float(owns), my_ball * 0.5,
             math.sqrt((mx - 1.0) * (mx - 1.0) + my * my) * 0.5,
             # ball
-            bx * _BX, by * _BY, bz * _BZ, bdx, bdy, bdz, math.hypot(bdx, bdy), *view.ball_rot.tolist(),
-            (bx - mx) * _RX, (by - my) * _RY, my_ball * 0.5, *owner, float(owns), float(pitch.in_penalty_area(bx, by)),
+            *self._ball_values(view),
+            (bx - mx) * _RX, (by - my) * _RY, my_ball * 0.5, *self._owner_values(view), float(owns),
+            float(pitch.in_penalty_area(bx, by)),
             *(value for mate in mates for value in mate),
             *(min(mates, key=lambda b: b[7]) if mates else []),
             *(value for opponent in opponents for value in opponent),
             *min(opponents, key=lambda b: b[7]),
             *mask,
-            view.steps_left / self.game_duration, min(view.score_own, 10) / 10.0, min(view.score_opp, 10) / 10.0,
-            *modes,
+            *self._match_values(view),
             *self._offside(view),
-            *view.own_yellow.tolist(), *view.opp_yellow.tolist(),
-            *(~view.own_active).tolist(), *(~view.opp_active).tolist(),
+            *self._card_values(view),
             *sticky,
             *(own_ball[j] * 0.5 for j in others), *(distance * 0.5 for distance in opp_ball),
             *third, *channel,
@@ -358,15 +366,6 @@ class FeatureEncoder:
             for (x, y), (dx, dy), t, a, c in zip(pos.tolist(), direction.tolist(), tired.tolist(), active.tolist(),
                                                  yellow.tolist()):
                 values += (x * _PX, y * _PY, dx * DIR_SCALE, dy * DIR_SCALE, t, float(a), float(c))
-        bx, by, bz = view.ball.tolist()
-        bdx, bdy, bdz = view.ball_dir.tolist()
-        owner = [0.0, 0.0, 0.0]
-        owner[_OWNER_SLOT[view.owner]] = 1.0
-        modes = [0.0] * len(GAME_MODES)
-        modes[view.game_mode] = 1.0
-        values += (bx * _BX, by * _BY, bz * _BZ,
-                   min(max(bdx * _BDX, -BALL_DIR_CLIP), BALL_DIR_CLIP), min(max(bdy * _BDY, -BALL_DIR_CLIP), BALL_DIR_CLIP),
-                   min(max(bdz * _BDZ, -BALL_DIR_CLIP), BALL_DIR_CLIP), *view.ball_rot.tolist(), *owner,
-                   view.steps_left / self.game_duration, min(view.score_own, 10) / 10.0, min(view.score_opp, 10) / 10.0,
-                   *modes)
+        ball = self._ball_values(view)
+        values += (*ball[:6], *ball[7:], *self._owner_values(view), *self._match_values(view))  # no ball speed here
         return np.array(values, dtype=np.float32)
