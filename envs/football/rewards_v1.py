@@ -76,14 +76,19 @@ def _distance(value: float, bounds: tuple[float, float]) -> float:
     return max(low - value, 0.0, value - high)
 
 
-def _shaping(axis: str, bounds: tuple[float, float], span: float) -> Callable[[StepEvents], float]:
+def potential_shaping(potential: Callable[[float, float], float]) -> Callable[[StepEvents], float]:
+    """``γ Φ(s') − Φ(s)`` for a potential of the outfield mean position (x, y); ``Φ = 0`` once the episode ends."""
     def value(events: StepEvents) -> float:
-        before = getattr(events, f"prev_mean_{axis}")
-        after = getattr(events, f"mean_{axis}")
-        potential_before = -_distance(before, bounds) / span
-        potential_after = 0.0 if events.match_over else -_distance(after, bounds) / span
-        return SHAPING_GAMMA * potential_after - potential_before
+        before = potential(events.prev_mean_x, events.prev_mean_y)
+        after = 0.0 if events.match_over else potential(events.mean_x, events.mean_y)
+        return SHAPING_GAMMA * after - before
     return value
+
+
+def _shaping(axis: str, bounds: tuple[float, float], span: float) -> Callable[[StepEvents], float]:
+    if axis == "x":
+        return potential_shaping(lambda x, y: -_distance(x, bounds) / span)
+    return potential_shaping(lambda x, y: -_distance(y, bounds) / span)
 
 
 def _area_terms(prefix: str, axis: str, areas: dict[str, str]) -> list[RewardTerm]:

@@ -32,9 +32,9 @@ import math
 
 from envs.football import pitch
 from envs.football.events import StepEvents
-from envs.football.rewards import FORMATION_AREAS, RewardTerm
-from envs.football.rewards_v1 import (_BASIC, _SHOT_SCALE, GOAL_MARGIN, PER_STEP_SCALE, PITCH_LENGTH, SHAPING_GAMMA,
-                                      _area_terms, max_step_reward)
+from envs.football.rewards import RewardTerm
+from envs.football.rewards_v1 import (_SHOT_SCALE, GOAL_MARGIN, PER_STEP_SCALE, PITCH_LENGTH, TERMS_SINGLE_PLAYER_V1,
+                                      TERMS_TWO_PLAYER_V1, max_step_reward, potential_shaping)
 
 # Each shot zone's rectangle for the approach terms: (x from which it starts, half its width).
 ZONE_RECTANGLES = {"goal_area": (pitch.GOAL_AREA_X, pitch.GOAL_AREA_HALF_WIDTH),
@@ -47,18 +47,10 @@ def zone_distance(x: float, y: float, zone: str) -> float:
     return math.hypot(max(start - x, 0.0), max(abs(y) - half_width, 0.0))
 
 
-def _approach_term(zone: str) -> RewardTerm:
-    def value(events: StepEvents) -> float:
-        before = -zone_distance(events.prev_mean_x, events.prev_mean_y, zone) / PITCH_LENGTH
-        after = 0.0 if events.match_over else -zone_distance(events.mean_x, events.mean_y, zone) / PITCH_LENGTH
-        return SHAPING_GAMMA * after - before
-    return RewardTerm(f"approach_{zone}", value, 1.0, f"shot_{zone}")
-
-
-def _shot_terms(zone: str, step_reward: float) -> tuple[RewardTerm, RewardTerm]:
-    """A shot from the zone (the episode's first also paid the rest of the episode's per-step reward), and
-    the goal bonus (the rest of the episode's per-step reward, and the margin when its last shot came from
-    the zone), as two terms."""
+def _shot_terms(zone: str, step_reward: float) -> tuple[RewardTerm, ...]:
+    """v1's shot term of the zone as three: the shot (the episode's first also paid the rest of the episode's
+    per-step reward), the goal bonus (the rest of the episode's per-step reward, and the margin when its last
+    shot came from the zone) and the approach to the zone."""
     def shot(events: StepEvents) -> float:
         if events.shot_zone != zone:
             return 0.0
@@ -68,8 +60,11 @@ def _shot_terms(zone: str, step_reward: float) -> tuple[RewardTerm, RewardTerm]:
         if events.goals_for <= 0:
             return 0.0
         return step_reward * events.steps_left + (GOAL_MARGIN if events.goal_shot_zone == zone else 0.0)
-    return (RewardTerm(f"shot_{zone}", shot, _SHOT_SCALE, f"shot_{zone}"),
-            RewardTerm(f"scored_{zone}", scored, 1.0, f"shot_{zone}"))
+
+    param = f"shot_{zone}"
+    return (RewardTerm(param, shot, _SHOT_SCALE, param), RewardTerm(f"scored_{zone}", scored, 1.0, param),
+            RewardTerm(f"approach_{zone}", potential_shaping(lambda x, y: -zone_distance(x, y, zone) / PITCH_LENGTH),
+                       1.0, param))
 
 
 def _possession(events: StepEvents) -> float:
@@ -83,27 +78,23 @@ def _move_term(kind: str) -> RewardTerm:
                       PER_STEP_SCALE, f"move_{kind}")
 
 
-_BASIC_V2 = tuple(RewardTerm("get_possession", _possession, term.scale) if term.name == "get_possession" else term
-                  for term in _BASIC)
-_SHOTS = tuple(term for zone in ("goal_area", "penalty_area")
-               for term in (*_shot_terms(zone, max_step_reward(3)), _approach_term(zone)))
-_MOVES = tuple(_move_term(kind) for kind in ("run", "dribble"))
+def _v2(terms_v1: tuple[RewardTerm, ...]) -> tuple[RewardTerm, ...]:
+    """v1's terms in v1's order, with the changes of the module docstring in place of the terms they replace."""
+    out: list[RewardTerm] = []
+    for term in terms_v1:
+        if term.name == "get_possession":
+            out.append(RewardTerm("get_possession", _possession, term.scale))
+        elif term.name.startswith("shot_"):
+            out += _shot_terms(term.name.removeprefix("shot_"), max_step_reward(3))
+        elif term.name.startswith("move_"):
+            out.append(_move_term(term.name.removeprefix("move_")))
+        else:
+            out.append(term)
+    return tuple(out)
 
-TERMS_SINGLE_PLAYER_V2: tuple[RewardTerm, ...] = (
-    *_BASIC_V2,
-    *_area_terms("area_x", "x", {area: area for area in pitch.AREA_X}),
-    *_area_terms("area_y", "y", {area: area for area in pitch.AREA_Y}),
-    *_SHOTS,
-    *_MOVES,
-)
+
+TERMS_SINGLE_PLAYER_V2: tuple[RewardTerm, ...] = _v2(TERMS_SINGLE_PLAYER_V1)
 """``grf_single_player_v2``'s terms: v1's, with the changes of the module docstring."""
 
-TERMS_TWO_PLAYER_V2: tuple[RewardTerm, ...] = (
-    *_BASIC_V2,
-    RewardTerm("hold_ball", lambda e: float(e.in_possession), PER_STEP_SCALE, "hold_ball"),
-    RewardTerm("pass", lambda e: float(e.pass_completed), 0.3, "pass"),
-    *_area_terms("formation", "x", FORMATION_AREAS),
-    *_SHOTS,
-    *_MOVES,
-)
+TERMS_TWO_PLAYER_V2: tuple[RewardTerm, ...] = _v2(TERMS_TWO_PLAYER_V1)
 """``grf_two_player_v2``'s terms: v1's, with the changes of the module docstring."""
