@@ -50,7 +50,7 @@ class PPOConfig:
     """Standardise advantages per minibatch."""
 
 
-ADVANTAGE_NORMS = ("sum", "per_term")
+ADVANTAGE_NORMS = ("sum", "per_term", "power")
 
 
 @dataclass
@@ -60,7 +60,10 @@ class CriticConfig:
     per_term: bool = False
     """One value head per named reward term, GAE per term, the policy's advantage their sum."""
     advantage_norm: str = "sum"
-    """With per_term: "sum" standardises the summed advantage, "per_term" each term's before summing."""
+    """With per_term: "sum" standardises the summed advantage, "per_term" each term's before summing,
+    "power" divides each term's by its batch spread to the power advantage_power before summing."""
+    advantage_power: float = 0.5
+    """The power of "power": 0 is "sum", 1 weighs every term alike."""
 
 
 @dataclass
@@ -193,6 +196,8 @@ class TrainConfig:
         if self.critic.advantage_norm not in ADVANTAGE_NORMS:
             raise ValueError(f"critic.advantage_norm must be one of {', '.join(ADVANTAGE_NORMS)}, "
                              f"got {self.critic.advantage_norm!r}")
+        if not 0.0 <= self.critic.advantage_power <= 1.0:
+            raise ValueError(f"critic.advantage_power must lie in [0, 1], got {self.critic.advantage_power}")
         if self.styles.adaptive_share > 0.0 and not scenario.has_criteria:
             raise ValueError(f"styles.adaptive_share needs success criteria, which {self.scenario} has none of "
                              "(paper D.1); use styles.eval_share")

@@ -15,8 +15,12 @@ Value loss ``mean((V - G)^2)`` with ``G = V_old + A`` (Eq. 5); the total adds
 A per-term critic predicts one value per named reward term. GAE then runs per
 term (each term is a reward stream of its own), the policy's advantage is the
 sum of the terms' advantages, standardised after summing (``"sum"``) or each
-term before (``"per_term"``), and the value loss sums the terms' squared
-errors. With one term every quantity is the scalar critic's.
+term before (``"per_term"``), or each term divided by its batch spread raised
+to a power ``p`` before summing and standardising (``"power"``: ``p = 0`` is
+``"sum"``, ``p = 1`` weighs every term alike, ``p = 0.5`` compresses the range
+of scales without lifting a near-silent term's noise to a full unit), and the
+value loss sums the terms' squared errors. With one term every quantity is
+the scalar critic's.
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ from typing import Any, Mapping
 import numpy as np
 import torch
 
-from marl.config import PPOConfig
+from marl.config import ADVANTAGE_NORMS, PPOConfig
 from marl.networks import StyleActorCritic
 
 
@@ -115,27 +119,36 @@ def _standardise(x: torch.Tensor) -> torch.Tensor:
     return (x - x.mean(0)) / (x.std(0) + 1e-8)
 
 
-def policy_advantages(advantages: torch.Tensor, normalize: bool, advantage_norm: str = "sum") -> torch.Tensor:
-    """The policy's advantage (B,) from per-term advantages (B, n_values): their sum, standardised once
-    (``"sum"``) or term by term before summing (``"per_term"``); ``normalize=False`` keeps the plain sum."""
+def policy_advantages(advantages: torch.Tensor, normalize: bool, advantage_norm: str = "sum",
+                      term_spread: torch.Tensor | None = None, power: float = 0.5) -> torch.Tensor:
+    """The policy's advantage (B,) from per-term advantages (B, n_values).
+
+    ``"sum"`` standardises their sum once, ``"per_term"`` standardises each term before summing, and
+    ``"power"`` divides term ``k`` by ``term_spread[k] ** power`` (its standard deviation over the
+    whole batch, so that a rare term's scale does not swing from minibatch to minibatch; this
+    minibatch's when not given) before summing and standardising. ``normalize=False`` keeps the plain sum.
+    """
     if advantages.dim() == 1:
         advantages = advantages[:, None]
     if not normalize or advantages.shape[0] < 2:
         return advantages.sum(-1)
     if advantage_norm == "per_term":
         return _standardise(advantages).sum(-1)
+    if advantage_norm == "power":
+        spread = advantages.std(0) if term_spread is None else term_spread
+        return _standardise((advantages / (spread + 1e-8) ** power).sum(-1))
     if advantage_norm != "sum":
-        raise ValueError(f"advantage_norm must be 'sum' or 'per_term', got {advantage_norm!r}")
+        raise ValueError(f"advantage_norm must be one of {', '.join(ADVANTAGE_NORMS)}, got {advantage_norm!r}")
     return _standardise(advantages.sum(-1))
 
 
-def ppo_loss(net: StyleActorCritic, batch: Batch, config: PPOConfig,
-             advantage_norm: str = "sum") -> tuple[torch.Tensor, LossStats]:
-    """The dual-clip PPO loss of one (mini)batch."""
+def ppo_loss(net: StyleActorCritic, batch: Batch, config: PPOConfig, advantage_norm: str = "sum",
+             term_spread: torch.Tensor | None = None, power: float = 0.5) -> tuple[torch.Tensor, LossStats]:
+    """The dual-clip PPO loss of one (mini)batch (``term_spread`` and ``power``: :func:`policy_advantages`)."""
     logits, values = net(batch.obs, batch.style, batch.mask, batch.agent_ids, batch.state)
     log_probs_all = torch.log_softmax(logits, -1)
     log_probs = log_probs_all.gather(-1, batch.actions.long()[:, None]).squeeze(-1)
-    advantages = policy_advantages(batch.advantages, config.normalize_advantages, advantage_norm)
+    advantages = policy_advantages(batch.advantages, config.normalize_advantages, advantage_norm, term_spread, power)
     ratio = torch.exp(log_probs - batch.old_log_probs)
     negative = advantages < 0
     policy_loss = -dual_clip_objective(ratio, advantages, config.clip, config.dual_clip).mean()
@@ -158,15 +171,19 @@ def ppo_loss(net: StyleActorCritic, batch: Batch, config: PPOConfig,
 
 
 def ppo_update(net: StyleActorCritic, optimizer: torch.optim.Optimizer, batch: Batch, config: PPOConfig,
-               generator: torch.Generator, advantage_norm: str = "sum") -> LossStats:
+               generator: torch.Generator, advantage_norm: str = "sum", power: float = 0.5) -> LossStats:
     """``epochs`` passes of shuffled minibatches; returns the stats averaged over minibatches."""
     size = len(batch)
+    term_spread = None
+    if advantage_norm == "power" and size > 1:
+        term_spread = (batch.advantages if batch.advantages.dim() == 2 else batch.advantages[:, None]).std(0)
     minibatch = max(1, size // config.num_minibatches)
     collected: list[LossStats] = []
     for _ in range(config.epochs):
         order = torch.randperm(size, generator=generator)
         for start in range(0, size - minibatch + 1, minibatch):
-            loss, stats = ppo_loss(net, batch.select(order[start:start + minibatch]), config, advantage_norm)
+            loss, stats = ppo_loss(net, batch.select(order[start:start + minibatch]), config, advantage_norm,
+                                   term_spread, power)
             optimizer.zero_grad()
             loss.backward()
             torch.nn.utils.clip_grad_norm_(net.parameters(), config.max_grad_norm)

@@ -255,7 +255,8 @@ class Trainer:
         self.net.train()
         learn_start = time.perf_counter()
         ppo = dataclasses.replace(config.ppo, entropy_coef=config.entropy_coef_at(self.update))
-        loss = ppo_update(self.net, self.optimizer, batch, ppo, self.generator, config.critic.advantage_norm)
+        loss = ppo_update(self.net, self.optimizer, batch, ppo, self.generator, config.critic.advantage_norm,
+                          config.critic.advantage_power)
         self.update += 1
         self.env_steps += env_steps
         end = time.perf_counter()

@@ -42,6 +42,31 @@ def test_policy_advantage_is_the_standardised_sum_or_the_sum_of_standardised_ter
         policy_advantages(terms, True, "max")
 
 
+def test_power_norm_divides_each_term_by_its_spread_to_the_power_then_standardises_the_sum():
+    terms = torch.tensor([[1.0, 10.0], [3.0, -10.0], [5.0, 30.0]])  # spreads 2 and 20
+    spread = torch.tensor([2.0, 20.0])
+    # p = 0 is "sum"; p = 1 is the sum of the terms divided by their spreads, standardised once.
+    assert policy_advantages(terms, True, "power", spread, 0.0) == pytest.approx(
+        policy_advantages(terms, True, "sum").tolist(), abs=1e-5)
+    unit = terms[:, 0] / 2.0 + terms[:, 1] / 20.0  # (1, 0.5, 2.5)
+    assert policy_advantages(terms, True, "power", spread, 1.0) == pytest.approx(
+        ((unit - unit.mean()) / unit.std()).tolist(), abs=1e-5)
+    # Without a batch spread it takes the minibatch's, which is these rows' own.
+    assert policy_advantages(terms, True, "power", None, 0.5) == pytest.approx(
+        policy_advantages(terms, True, "power", spread, 0.5).tolist(), abs=1e-5)
+
+
+def test_under_power_a_near_silent_terms_noise_stays_small_where_per_term_lifts_it_to_a_full_unit():
+    generator = torch.Generator().manual_seed(0)
+    signal = torch.randn(4096, generator=generator)
+    noise = 1e-4 * torch.randn(4096, generator=generator)  # a term whose reward never came, only critic error
+    terms = torch.stack([signal, noise], 1)
+    correlation = {norm: float(torch.corrcoef(torch.stack([policy_advantages(terms, True, norm), signal]))[0, 1])
+                   for norm in ("per_term", "power")}
+    assert correlation["per_term"] == pytest.approx(2 ** -0.5, abs=0.02)  # half its variance is the noise
+    assert correlation["power"] > 0.999
+
+
 def test_per_term_value_loss_sums_the_terms_squared_errors():
     torch.manual_seed(0)
     net = StyleActorCritic(4, 2, 3, 1, None, NetworkConfig(hidden=8, style_hidden=4), value_terms=("a", "b"))
@@ -93,3 +118,12 @@ def test_a_checkpoint_from_before_per_term_critics_still_loads():
 
     policy = load_inference_policy("checkpoints/highway-v0")
     assert policy.net.value_terms is None and policy.net.n_values == 1 and policy.env_version == 0
+
+
+@pytest.mark.parametrize("overrides, message", [
+    ({"critic.advantage_norm": "max"}, "critic.advantage_norm must be one of sum, per_term, power"),
+    ({"critic.advantage_norm": "power", "critic.advantage_power": 1.5}, r"critic.advantage_power must lie in \[0, 1\]"),
+])
+def test_a_bad_advantage_norm_setting_is_refused_by_name(overrides, message):
+    with pytest.raises(ValueError, match=message):
+        TrainConfig.for_scenario("highway", updates=1, **overrides)
