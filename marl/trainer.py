@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -64,10 +65,12 @@ class UpdateLog:
     slowest worker or for the hand-off (None when no worker answered)."""
 
 
-# Settings a resumed run may change: how far it goes and where it runs, not what it computes.
+# Settings a resumed run may change: how far it goes and where it runs, the curricula (which starts and
+# how much traffic), and how the policy's advantage weighs the critic's terms (the networks stay the same).
 RESUMABLE_CHANGES = ("updates", "log_every", "torch_threads", "rollout.step_timeout_s", "rollout.backend",
                      "rollout.ray_address",
-                     "styles.attack_start_share", "styles.traffic_vehicles", "styles.empty_road")
+                     "styles.attack_start_share", "styles.traffic_vehicles", "styles.empty_road",
+                     "critic.advantage_norm", "critic.advantage_power")
 
 
 def _flat(config: TrainConfig) -> dict[str, object]:
@@ -91,6 +94,8 @@ def resumed_config(stored: dict, requested: TrainConfig, run_dir: str | Path) ->
                          f"A resumed run keeps its settings; only {', '.join(RESUMABLE_CHANGES)} may change. "
                          "Start a new run folder to train with these settings.")
     for name in RESUMABLE_CHANGES:
+        if new[name] != old.get(name) and name not in ("updates", "log_every"):
+            print(f"--resume: {name} was {old.get(name)!r}, now {new[name]!r}", file=sys.stderr)
         set_field(config, name, new[name])
     return config
 

@@ -12,8 +12,10 @@
 # half of their episodes starting in the attacking part of the pitch (ATTACK_START, a curriculum: lower it
 # on --resume to anneal to the paper's starts; docs/training.md).
 # Each reward term's advantage is standardised on its own before the sum (ADV_NORM=per_term, as for
-# highway v1, docs/training.md); ADV_NORM=sum is the setting of the 2026-12-15/17 v1 runs, needed to
-# --resume them (checkpoints/grf-single-player-v1, checkpoints/grf-two-player-v1).
+# highway v1, docs/training.md); ADV_NORM=sum is the setting of the 2026-12-15/17 v1 runs: give it when
+# resuming them (checkpoints/grf-single-player-v1, checkpoints/grf-two-player-v1), as a resume takes the
+# normalisation this script passes (it names the change on stderr). ADV_NORM=power (ADV_POWER, default 0.5)
+# lies between sum and per_term (docs/training.md, "Per-term critic").
 # ENV_VERSION=0 gives the recipe of the v0 policies (gamma 0.99, entropy 0.01, scalar critic).
 # The small v1 recipes run 8 envs per worker (ENVS=8: one forward pass acts for 8 envs, which measured
 # 0.16 ms of acting per env step against 0.47 ms with 2) and give the learner 2 torch threads for the PPO
@@ -33,12 +35,14 @@ if [ "$VERSION" = 0 ]; then
 elif [ "$SCENARIO" = grf-5v5 ]; then
   # 3,000-step matches: gamma 0.999 (the paper's; a 1,000-step horizon) with the lead-change win term of v1.
   RECIPE=(--ppo.gamma 0.999 --ppo.entropy_coef 0.02 --ppo.entropy_coef_final 0.01 --ppo.entropy_anneal_updates 300
-          --critic.per_term true --critic.advantage_norm "${ADV_NORM:-per_term}" --styles.eval_share 0.5)
+          --critic.per_term true --critic.advantage_norm "${ADV_NORM:-per_term}" --critic.advantage_power "${ADV_POWER:-0.5}"
+          --styles.eval_share 0.5)
 else
   # v2 pays a shot from the asked zone in its own scale, which per-term standardisation would discard.
   if [ "$VERSION" = 2 ]; then DEFAULT_ADV_NORM=sum; else DEFAULT_ADV_NORM=per_term; fi
   RECIPE=(--ppo.gamma 0.995 --ppo.entropy_coef 0.02 --ppo.entropy_coef_final 0.01 --ppo.entropy_anneal_updates 300
-          --critic.per_term true --critic.advantage_norm "${ADV_NORM:-$DEFAULT_ADV_NORM}" --styles.eval_share 0.5
+          --critic.per_term true --critic.advantage_norm "${ADV_NORM:-$DEFAULT_ADV_NORM}" --critic.advantage_power "${ADV_POWER:-0.5}"
+          --styles.eval_share 0.5
           --styles.attack_start_share "${ATTACK_START:-0.5}")
 fi
 exec .venv/bin/lcmsp train --scenario "$SCENARIO" --env_version "$VERSION" --run-dir "$RUN_DIR" --seed "${SEED:-0}" \

@@ -23,5 +23,6 @@ exec .venv/bin/lcmsp train --scenario highway --env_version "${ENV_VERSION:-1}" 
   --rollout.num_workers "${WORKERS:-2}" --rollout.envs_per_worker "${ENVS:-2}" --rollout.batch_size 4096 \
   --ppo.learning_rate 3e-4 --ppo.adam_beta1 0.9 --ppo.epochs 4 --ppo.gamma 0.99 \
   --ppo.entropy_coef 0.03 --ppo.entropy_coef_final 0.01 --ppo.entropy_anneal_updates 300 \
-  --critic.per_term "$PER_TERM" --critic.advantage_norm "${ADV_NORM:-per_term}" --styles.eval_share 0.5 \
+  --critic.per_term "$PER_TERM" --critic.advantage_norm "${ADV_NORM:-per_term}" --critic.advantage_power "${ADV_POWER:-0.5}" \
+  --styles.eval_share 0.5 \
   --network.value_norm "${VALUE_NORM:-false}" "${ROAD[@]}" "$@"

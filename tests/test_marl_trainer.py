@@ -71,13 +71,17 @@ def test_resume_refuses_a_changed_setting_with_a_sentence_naming_it(tmp_path, ca
         "updates": 3, "checkpoint_every": 2, "rollout.num_workers": 0, "ppo.learning_rate": 1e-4})
     with pytest.raises(ValueError, match=r"ppo\.learning_rate was 5e-05, now 0\.0001.*only updates, log_every"):
         Trainer(changed, tmp_path, resume=True, tensorboard=False)
-    # How far to go and how often to log may change; they are applied and recorded in config.json.
+    # How far to go, how often to log and how the advantage weighs the terms may change; they are applied,
+    # recorded in config.json, and a change to what the run computes is named on stderr.
     allowed = TrainConfig.for_scenario("grf-single-player", **SMALL, **{
-        "updates": 3, "checkpoint_every": 2, "rollout.num_workers": 0, "log_every": 5})
+        "updates": 3, "checkpoint_every": 2, "rollout.num_workers": 0, "log_every": 5,
+        "critic.advantage_norm": "power"})
     trainer = Trainer(allowed, tmp_path, resume=True, tensorboard=False)
     trainer.close()
     assert (trainer.config.updates, trainer.config.log_every, trainer.update) == (3, 5, 1)
+    assert trainer.config.critic.advantage_norm == "power"
     assert json.loads((tmp_path / "config.json").read_text())["log_every"] == 5
+    assert "--resume: critic.advantage_norm was 'sum', now 'power'" in capsys.readouterr().err
     # The CLI: options left out come from the checkpoint; a changed one is refused with the same sentence.
     base = ["train", "--scenario", "grf-single-player", "--run-dir", str(tmp_path), "--no-progress", "--resume"]
     assert main(base + ["--updates", "1", "--rollout.batch_size", "128"]) == 0
