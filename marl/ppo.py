@@ -142,6 +142,21 @@ def policy_advantages(advantages: torch.Tensor, normalize: bool, advantage_norm:
     return _standardise(advantages.sum(-1))
 
 
+def advantage_shares(advantages: torch.Tensor, advantage_norm: str = "sum", power: float = 0.5) -> torch.Tensor:
+    """Each term's share (n_values,) of the variance of the policy's advantage, over a whole batch, as
+    :func:`policy_advantages` weighs the terms: ``cov(part_k, sum) / var(sum)``, which sums to 1. A term near
+    0 does not move the policy; a negative share works against the others."""
+    if advantages.dim() == 1:
+        advantages = advantages[:, None]
+    spread = advantages.std(0)
+    scale = {"sum": torch.ones_like(spread), "per_term": spread + 1e-8}.get(advantage_norm)
+    if scale is None:
+        scale = (spread + 1e-8) ** power
+    parts = (advantages - advantages.mean(0)) / scale
+    total = parts.sum(-1)
+    return (parts * (total - total.mean())[:, None]).mean(0) / (total.var(unbiased=False) + 1e-12)
+
+
 def ppo_loss(net: StyleActorCritic, batch: Batch, config: PPOConfig, advantage_norm: str = "sum",
              term_spread: torch.Tensor | None = None, power: float = 0.5) -> tuple[torch.Tensor, LossStats]:
     """The dual-clip PPO loss of one (mini)batch (``term_spread`` and ``power``: :func:`policy_advantages`)."""

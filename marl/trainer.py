@@ -32,7 +32,7 @@ from marl.checkpoint import (CHECKPOINT, POLICY, PREVIOUS_CHECKPOINT, atomic_sav
                              network_meta, save_policy)
 from marl.config import TrainConfig, set_field
 from marl.networks import StyleActorCritic
-from marl.ppo import Batch, LossStats, make_optimizer, ppo_update
+from marl.ppo import Batch, LossStats, advantage_shares, make_optimizer, ppo_update
 from marl.collector import Collector
 from marl.selfplay import OpponentPool
 from marl.style_sampling import LagTracker
@@ -58,6 +58,9 @@ class UpdateLog:
     """The learner's Elo-style rating against its pool (self-play only)."""
     learn_seconds: float = 0.0
     """The part of ``seconds`` spent in the PPO update (the workers wait meanwhile)."""
+    advantage_shares: dict[str, float] = field(default_factory=dict)
+    """Per-term critic: each term's share of the policy advantage's variance over the batch
+    (:func:`marl.ppo.advantage_shares`)."""
     collect_seconds: float = 0.0
     """The part of ``seconds`` spent collecting: from handing work to the workers to the last answer."""
     worker_busy: float | None = None
@@ -268,6 +271,9 @@ class Trainer:
         elapsed = end - start
         log = self._summarise(chunks, loss, transitions, env_steps / elapsed if elapsed else 0.0, elapsed)
         log.learn_seconds = end - learn_start
+        if self.net.value_terms and len(batch) > 1:
+            shares = advantage_shares(batch.advantages, config.critic.advantage_norm, config.critic.advantage_power)
+            log.advantage_shares = {name: float(x) for name, x in zip(self.net.value_terms, shares)}
         log.collect_seconds = sum(c.wall_seconds for c in chunks)
         busy = sum(float(np.mean(c.worker_seconds)) for c in chunks if c.worker_seconds)
         log.worker_busy = busy / log.collect_seconds if log.collect_seconds > 0 and busy > 0 else None
@@ -323,7 +329,8 @@ class Trainer:
                       "collect_seconds": log.collect_seconds, "worker_busy": log.worker_busy,
                       "mean_return": log.mean_return, "episodes": log.episodes, "loss": vars(log.loss),
                       "term_returns": log.term_returns, "metrics": log.metrics, "style_metrics": log.style_metrics,
-                      "opponents": log.opponents, "learner_rating": log.learner_rating}
+                      "opponents": log.opponents, "learner_rating": log.learner_rating,
+                      "advantage_shares": log.advantage_shares}
             file.write(json.dumps(record) + "\n")
         if self._writer is None or log.update % self.config.log_every:
             return
@@ -341,6 +348,8 @@ class Trainer:
             w.add_scalar(f"metrics/{name}", value, step)
         for name, value in log.style_metrics.items():
             w.add_scalar(f"style/{name}", value, step)
+        for name, value in log.advantage_shares.items():
+            w.add_scalar(f"advantage_share/{name}", value, step)
         for name, values in log.opponents.items():
             w.add_scalar(f"selfplay/{name}/win_rate", values["win_rate"], step)
             w.add_scalar(f"selfplay/{name}/rating", values["rating"], step)

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 import torch
 
 from marl.config import NetworkConfig, PPOConfig, TrainConfig
 from marl.networks import StyleActorCritic
-from marl.ppo import Batch, gae, policy_advantages, ppo_loss
+from marl.ppo import Batch, advantage_shares, gae, policy_advantages, ppo_loss
 
 
 def test_gae_per_term_by_hand_and_its_sum_is_the_scalar_gae_of_the_summed_stream():
@@ -67,6 +69,21 @@ def test_under_power_a_near_silent_terms_noise_stays_small_where_per_term_lifts_
     assert correlation["power"] > 0.999
 
 
+def test_advantage_shares_split_the_policy_advantages_variance_as_the_norm_weighs_the_terms():
+    generator = torch.Generator().manual_seed(1)
+    small, large = torch.randn(20000, generator=generator), 10 * torch.randn(20000, generator=generator)
+    terms = torch.stack([small, large], 1)
+    by_norm = {norm: advantage_shares(terms, norm, 0.5) for norm in ("sum", "per_term", "power")}
+    for shares in by_norm.values():
+        assert float(shares.sum()) == pytest.approx(1.0, abs=1e-5)
+    # Independent terms: variance shares go as spread ** (2 - 2p): 1:100 under sum, 1:10 under power 0.5, 1:1 per term.
+    assert by_norm["sum"].tolist() == pytest.approx([1 / 101, 100 / 101], abs=0.01)
+    assert by_norm["power"].tolist() == pytest.approx([1 / 11, 10 / 11], abs=0.01)
+    assert by_norm["per_term"].tolist() == pytest.approx([0.5, 0.5], abs=0.01)
+    # A term that works against another has a negative share.
+    assert advantage_shares(torch.stack([large, -0.5 * large], 1), "sum")[1] < 0
+
+
 def test_per_term_value_loss_sums_the_terms_squared_errors():
     torch.manual_seed(0)
     net = StyleActorCritic(4, 2, 3, 1, None, NetworkConfig(hidden=8, style_hidden=4), value_terms=("a", "b"))
@@ -102,6 +119,9 @@ def test_a_per_term_highway_run_records_its_terms_trains_and_resumes(tmp_path):
     assert saved["meta"]["value_terms"] == list(TERMS)
     assert saved["meta"]["env_version"] == 1
     assert saved["config"]["critic"]["per_term"] is True
+    record = json.loads((tmp_path / "progress.jsonl").read_text().splitlines()[-1])
+    assert list(record["advantage_shares"]) == list(TERMS)
+    assert sum(record["advantage_shares"].values()) == pytest.approx(1.0, abs=1e-4)
     policy = load_inference_policy(tmp_path)
     assert policy.env_version == 1 and policy.net.n_values == len(TERMS)
     resumed = Trainer(config(2), tmp_path, resume=True, tensorboard=False)
