@@ -149,9 +149,14 @@ def advantage_shares(advantages: torch.Tensor, advantage_norm: str = "sum", powe
     if advantages.dim() == 1:
         advantages = advantages[:, None]
     spread = advantages.std(0)
-    scale = {"sum": torch.ones_like(spread), "per_term": spread + 1e-8}.get(advantage_norm)
-    if scale is None:
+    if advantage_norm == "sum":
+        scale = torch.ones_like(spread)
+    elif advantage_norm == "per_term":
+        scale = spread + 1e-8
+    elif advantage_norm == "power":
         scale = (spread + 1e-8) ** power
+    else:
+        raise ValueError(f"advantage_norm must be one of {', '.join(ADVANTAGE_NORMS)}, got {advantage_norm!r}")
     parts = (advantages - advantages.mean(0)) / scale
     total = parts.sum(-1)
     return (parts * (total - total.mean())[:, None]).mean(0) / (total.var(unbiased=False) + 1e-12)

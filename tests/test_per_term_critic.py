@@ -82,6 +82,8 @@ def test_advantage_shares_split_the_policy_advantages_variance_as_the_norm_weigh
     assert by_norm["per_term"].tolist() == pytest.approx([0.5, 0.5], abs=0.01)
     # A term that works against another has a negative share.
     assert advantage_shares(torch.stack([large, -0.5 * large], 1), "sum")[1] < 0
+    with pytest.raises(ValueError, match="advantage_norm"):
+        advantage_shares(terms, "max")
 
 
 def test_per_term_value_loss_sums_the_terms_squared_errors():
