@@ -119,6 +119,22 @@ def _standardise(x: torch.Tensor) -> torch.Tensor:
     return (x - x.mean(0)) / (x.std(0) + 1e-8)
 
 
+def _columns(x: torch.Tensor) -> torch.Tensor:
+    """Advantages or returns as (B, n_values): a scalar critic's (B,) become one column."""
+    return x if x.dim() == 2 else x[:, None]
+
+
+def _term_scale(spread: torch.Tensor, advantage_norm: str, power: float) -> torch.Tensor:
+    """What each term's advantage is divided by before the sum, from the terms' spreads (n_values,)."""
+    if advantage_norm == "sum":
+        return torch.ones_like(spread)
+    if advantage_norm == "per_term":
+        return spread + 1e-8
+    if advantage_norm == "power":
+        return (spread + 1e-8) ** power
+    raise ValueError(f"advantage_norm must be one of {', '.join(ADVANTAGE_NORMS)}, got {advantage_norm!r}")
+
+
 def policy_advantages(advantages: torch.Tensor, normalize: bool, advantage_norm: str = "sum",
                       term_spread: torch.Tensor | None = None, power: float = 0.5) -> torch.Tensor:
     """The policy's advantage (B,) from per-term advantages (B, n_values).
@@ -128,36 +144,21 @@ def policy_advantages(advantages: torch.Tensor, normalize: bool, advantage_norm:
     whole batch, so that a rare term's scale does not swing from minibatch to minibatch; this
     minibatch's when not given) before summing and standardising. ``normalize=False`` keeps the plain sum.
     """
-    if advantages.dim() == 1:
-        advantages = advantages[:, None]
+    advantages = _columns(advantages)
     if not normalize or advantages.shape[0] < 2:
         return advantages.sum(-1)
     if advantage_norm == "per_term":
         return _standardise(advantages).sum(-1)
-    if advantage_norm == "power":
-        spread = advantages.std(0) if term_spread is None else term_spread
-        return _standardise((advantages / (spread + 1e-8) ** power).sum(-1))
-    if advantage_norm != "sum":
-        raise ValueError(f"advantage_norm must be one of {', '.join(ADVANTAGE_NORMS)}, got {advantage_norm!r}")
-    return _standardise(advantages.sum(-1))
+    spread = advantages.std(0) if term_spread is None else term_spread
+    return _standardise((advantages / _term_scale(spread, advantage_norm, power)).sum(-1))
 
 
 def advantage_shares(advantages: torch.Tensor, advantage_norm: str = "sum", power: float = 0.5) -> torch.Tensor:
     """Each term's share (n_values,) of the variance of the policy's advantage, over a whole batch, as
     :func:`policy_advantages` weighs the terms: ``cov(part_k, sum) / var(sum)``, which sums to 1. A term near
     0 does not move the policy; a negative share works against the others."""
-    if advantages.dim() == 1:
-        advantages = advantages[:, None]
-    spread = advantages.std(0)
-    if advantage_norm == "sum":
-        scale = torch.ones_like(spread)
-    elif advantage_norm == "per_term":
-        scale = spread + 1e-8
-    elif advantage_norm == "power":
-        scale = (spread + 1e-8) ** power
-    else:
-        raise ValueError(f"advantage_norm must be one of {', '.join(ADVANTAGE_NORMS)}, got {advantage_norm!r}")
-    parts = (advantages - advantages.mean(0)) / scale
+    advantages = _columns(advantages)
+    parts = (advantages - advantages.mean(0)) / _term_scale(advantages.std(0), advantage_norm, power)
     total = parts.sum(-1)
     return (parts * (total - total.mean())[:, None]).mean(0) / (total.var(unbiased=False) + 1e-12)
 
@@ -172,7 +173,7 @@ def ppo_loss(net: StyleActorCritic, batch: Batch, config: PPOConfig, advantage_n
     ratio = torch.exp(log_probs - batch.old_log_probs)
     negative = advantages < 0
     policy_loss = -dual_clip_objective(ratio, advantages, config.clip, config.dual_clip).mean()
-    returns = batch.returns if batch.returns.dim() == 2 else batch.returns[:, None]
+    returns = _columns(batch.returns)
     errors = values - returns
     if net.value_norm:  # in the standardised units the head predicts (PopArt)
         errors = errors / net.value_scale
@@ -196,7 +197,7 @@ def ppo_update(net: StyleActorCritic, optimizer: torch.optim.Optimizer, batch: B
     size = len(batch)
     term_spread = None
     if advantage_norm == "power" and size > 1:
-        term_spread = (batch.advantages if batch.advantages.dim() == 2 else batch.advantages[:, None]).std(0)
+        term_spread = _columns(batch.advantages).std(0)
     minibatch = max(1, size // config.num_minibatches)
     collected: list[LossStats] = []
     for _ in range(config.epochs):
