@@ -76,6 +76,64 @@ def build_network(meta: Mapping[str, Any]) -> StyleActorCritic:
                             NetworkConfig(**meta["network"]), None if terms is None else tuple(terms))
 
 
+# The parts of a per-term critic that hold one entry per reward term (by row, for the value head's last layer).
+_PER_TERM = ("value_head.{last}.weight", "value_head.{last}.bias", "value_loc", "value_scale")
+
+
+def warm_start(net: StyleActorCritic, source: str | Path, scenario: str) -> dict[str, list[str]]:
+    """Copy the weights of another run's network (``source``: a run folder, checkpoint.pt or policy.pt) into ``net``.
+
+    The source must be of the same scenario, style spec and network shape; its env version may differ. A
+    per-term critic's entries are matched by term name, so a new env version that adds, drops or reorders
+    terms keeps every value it shares with the old one; the others keep ``net``'s own initial values.
+    Returns the term names ``{"copied": [...], "fresh": [...]}`` (both empty for a scalar critic).
+    """
+    data = load_file(source)
+    meta = data["meta"]
+    if meta["scenario"] != scenario:
+        raise CheckpointError(f"init_from: {source} holds a {meta['scenario']} policy, not {scenario}; "
+                              "give a run of the same scenario")
+    if meta["spec_version"] != get_spec(scenario).version:
+        raise CheckpointError(f"init_from: {source} was trained on style spec version {meta['spec_version']} of "
+                              f"{scenario}, this install has version {get_spec(scenario).version}")
+    wanted = {"obs_dim": net.obs_dim, "style_dim": net.style_dim, "n_actions": net.n_actions, "n_ids": net.n_ids,
+              "network": vars(net.config)}
+    differ = [f"{name} {meta[name]!r} (this run: {value!r})" for name, value in wanted.items() if meta[name] != value]
+    if (meta["value_terms"] is None) != (net.value_terms is None):
+        differ.append("a per-term critic on one side and a scalar one on the other")
+    if differ:
+        raise CheckpointError(f"init_from: {source} has another network shape: {'; '.join(differ)}. "
+                              "Give a run with the same network settings, or train from random weights")
+    weights = data["weights"] if "weights" in data else data["network"]
+    own = net.state_dict()
+    if net.value_terms is None:
+        own.update(weights)
+        net.load_state_dict(own)
+        return {"copied": [], "fresh": []}
+    last = len(net.value_head) - 1
+    per_term = {name.format(last=last) for name in _PER_TERM}
+    source_row = {term: row for row, term in enumerate(meta["value_terms"])}
+    rows = [(row, source_row[term]) for row, term in enumerate(net.value_terms) if term in source_row]
+    mismatched = [f"{name} {tuple(tensor.shape)} (this run: {tuple(own[name].shape)})" for name, tensor in weights.items()
+                  if name not in per_term and name != "value_moments" and name in own and own[name].shape != tensor.shape]
+    if mismatched or set(weights) != set(own):
+        detail = "; ".join(mismatched) or f"parameters {sorted(set(weights) ^ set(own))}"
+        raise CheckpointError(f"init_from: {source} has another network shape: {detail}. "
+                              "Give a run with the same network settings, or train from random weights")
+    for name, tensor in weights.items():
+        if name == "value_moments":
+            for row, old in rows:
+                own[name][:, row] = tensor[:, old]
+        elif name in per_term:
+            for row, old in rows:
+                own[name][row] = tensor[old]
+        else:
+            own[name] = tensor
+    net.load_state_dict(own)
+    return {"copied": [t for t in net.value_terms if t in source_row],
+            "fresh": [t for t in net.value_terms if t not in source_row]}
+
+
 def save_policy(path: Path, net: StyleActorCritic, meta: dict, extra: dict | None = None) -> None:
     atomic_save({"format": FORMAT_VERSION, "meta": meta, "weights": net.state_dict(), **(extra or {})}, path)
 

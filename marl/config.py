@@ -160,6 +160,10 @@ class TrainConfig:
     """Threads of the learner's torch."""
     env_version: int = 0
     """Version of the scenario's env to train on (highway: 0 or 1; v0 is what the first shipped policies used)."""
+    init_from: str = ""
+    """A new run's starting weights: a run folder, checkpoint.pt or policy.pt of the same scenario and network
+    (another env version's included). A per-term critic's values are matched by term name; terms the source lacks
+    start fresh. The optimizer and the counters start fresh. Empty: random weights."""
     ppo: PPOConfig = field(default_factory=PPOConfig)
     critic: CriticConfig = field(default_factory=CriticConfig)
     styles: StyleSamplingConfig = field(default_factory=StyleSamplingConfig)

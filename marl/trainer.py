@@ -29,7 +29,7 @@ import torch
 from envs.scenarios import get_scenario
 from envs.styles import get_spec
 from marl.checkpoint import (CHECKPOINT, POLICY, PREVIOUS_CHECKPOINT, atomic_save, load_resume_checkpoint,
-                             network_meta, save_policy)
+                             network_meta, save_policy, warm_start)
 from marl.config import TrainConfig, set_field
 from marl.networks import StyleActorCritic
 from marl.ppo import Batch, LossStats, advantage_shares, make_optimizer, ppo_update
@@ -145,6 +145,10 @@ class Trainer:
         torch.manual_seed(config.seed)
         self.net = StyleActorCritic(c.obs_dim, c.style_dim, c.n_actions, c.n_ids, c.state_dim, config.network,
                                     c.term_names if config.critic.per_term else None)
+        if saved is None and config.init_from:
+            terms = warm_start(self.net, config.init_from, config.scenario)
+            fresh = f"; fresh values for {', '.join(terms['fresh'])}" if terms["fresh"] else ""
+            print(f"init_from: weights of {config.init_from}{fresh}", file=sys.stderr)
         self.optimizer = make_optimizer(self.net, config.ppo)
         self.generator = torch.Generator().manual_seed(config.seed)
         self.rng = np.random.default_rng(config.seed)
