@@ -14,6 +14,7 @@ _GYMNASIUM_IDS: dict[str, dict] = {
     "lcmsp/GRFSinglePlayer-v1": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_single_player_v1"}},
     "lcmsp/GRFTwoPlayer-v1": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_two_player_v1"}},
     "lcmsp/GRFSinglePlayer-v2": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_single_player_v2"}},
+    "lcmsp/GRFSinglePlayer-v3": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_single_player_v3"}},
     "lcmsp/GRFTwoPlayer-v2": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_two_player_v2"}},
     "lcmsp/GRF5v5-v0": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_5v5_v0"}},
     "lcmsp/GRF5v5-v1": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_5v5_v1"}},

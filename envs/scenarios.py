@@ -402,7 +402,7 @@ HIGHWAY_SCENARIO = register_scenario(Scenario(
 ))
 
 SINGLE_PLAYER_SCENARIO = register_scenario(Scenario(
-    name="grf-single-player", spec=GRF_SINGLE_PLAYER, versions=(0, 1, 2),
+    name="grf-single-player", spec=GRF_SINGLE_PLAYER, versions=(0, 1, 2, 3),
     env_factory=football_env_factory("envs.football.grf_single_player_v{}"), learner_team="team_0", n_actions=19,
     indicators={
         **{f"area_x_{a}": _option("mean_x", "mean x") for a in ("front", "middle", "back")},

@@ -6,7 +6,8 @@
 # Adam beta1 0.9, 4 epochs, learning rate 3e-4, batch 4,096 agent transitions.
 # The small scenarios train on their v1 envs (docs/football.md; ENV_VERSION=2: the v2 envs, where a shot from
 # the penalty area costs no style term and the first from the asked zone is paid, with ADV_NORM=power by
-# default, docs/training.md) with gamma 0.995 (the v1 shaping
+# default, docs/training.md; ENV_VERSION=3, single-player only: v2 with the approach to the asked zone shaped
+# ten times as strongly, likewise with ADV_NORM=power) with gamma 0.995 (the v1 shaping
 # terms' discount; the paper uses 0.999), entropy 0.02 (the paper's) annealed to 0.01 over 300
 # updates, the per-term critic, half of the episodes on evaluation-like styles and, for the shot styles,
 # half of their episodes starting in the attacking part of the pitch (ATTACK_START, a curriculum: lower it
@@ -40,7 +41,7 @@ elif [ "$SCENARIO" = grf-5v5 ]; then
 else
   # v2 pays a shot from the asked zone in its own scale: per-term standardisation discards it (the shots
   # die), the plain sum lets it drown the per-step styles; power 0.5 keeps some of both (docs/training.md).
-  if [ "$VERSION" = 2 ]; then DEFAULT_ADV_NORM=power; else DEFAULT_ADV_NORM=per_term; fi
+  if [ "$VERSION" -ge 2 ]; then DEFAULT_ADV_NORM=power; else DEFAULT_ADV_NORM=per_term; fi
   RECIPE=(--ppo.gamma 0.995 --ppo.entropy_coef 0.02 --ppo.entropy_coef_final 0.01 --ppo.entropy_anneal_updates 300
           --critic.per_term true --critic.advantage_norm "${ADV_NORM:-$DEFAULT_ADV_NORM}" --critic.advantage_power "${ADV_POWER:-0.5}"
           --styles.eval_share 0.5

@@ -7,6 +7,8 @@
   with the reward terms of :mod:`envs.football.rewards_v1`.
 * ``grf_single_player_v2`` / ``grf_two_player_v2``: v1 with the reward terms of
   :mod:`envs.football.rewards_v2` (a shot from the penalty area costs no style term).
+* ``grf_single_player_v3``: v2 with the reward terms of :mod:`envs.football.rewards_v3`
+  (the approach to the asked shot zone shaped ten times as strongly).
 * ``grf_single_player_v0`` / ``grf_two_player_v0`` (A.1): one or two of our
   outfield players against as many opponents and two goalkeepers, at most 400
   steps, ending at the first goal. Each episode draws a layout from its seed:
@@ -30,6 +32,7 @@ from envs.football.engine import register_scenario
 from envs.football.rewards import TERMS_5V5, TERMS_SINGLE_PLAYER, TERMS_TWO_PLAYER, RewardTerm
 from envs.football.rewards_v1 import TERMS_5V5_V1, TERMS_SINGLE_PLAYER_V1, TERMS_TWO_PLAYER_V1
 from envs.football.rewards_v2 import TERMS_SINGLE_PLAYER_V2, TERMS_TWO_PLAYER_V2
+from envs.football.rewards_v3 import TERMS_SINGLE_PLAYER_V3
 
 # gfootball role ids
 GK, CB, LB, CM, AM, CF = 0, 1, 2, 5, 8, 9
@@ -94,6 +97,8 @@ TWO_PLAYER_V1 = dataclasses.replace(TWO_PLAYER, name="grf_two_player_v1", level=
                                     reward_terms=TERMS_TWO_PLAYER_V1)
 SINGLE_PLAYER_V2 = dataclasses.replace(SINGLE_PLAYER, name="grf_single_player_v2", level="lcmsp_single_player_v2",
                                        reward_terms=TERMS_SINGLE_PLAYER_V2)
+SINGLE_PLAYER_V3 = dataclasses.replace(SINGLE_PLAYER, name="grf_single_player_v3", level="lcmsp_single_player_v3",
+                                       reward_terms=TERMS_SINGLE_PLAYER_V3)
 TWO_PLAYER_V2 = dataclasses.replace(TWO_PLAYER, name="grf_two_player_v2", level="lcmsp_two_player_v2",
                                     reward_terms=TERMS_TWO_PLAYER_V2)
 FIVE_V_FIVE_V1 = dataclasses.replace(FIVE_V_FIVE, name="grf_5v5_v1", level="lcmsp_5v5_v1", reward_terms=TERMS_5V5_V1)
