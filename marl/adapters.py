@@ -39,6 +39,7 @@ class EpisodeSummary:
     metrics: dict[str, dict[str, float]]  # team -> episode metrics
     result: dict[str, int] = field(default_factory=dict)  # team -> +1 / 0 / -1 (football)
     records: dict[str, dict] = field(default_factory=dict)  # team -> the env's episode record (what criteria judge)
+    curriculum_start: bool = False  # the episode started from a curriculum start, not the scenario's own
 
 
 @dataclass
@@ -206,6 +207,7 @@ class FootballAdapter:
                 metrics=metrics,
                 result={team: int(np.sign(m["score"] - m["goals_conceded"])) for team, m in metrics.items()},
                 records={team: self.env.team_stats(team).to_json() for team in metrics},
+                curriculum_start=bool(getattr(self.env, "curriculum_start", False)),
             )
             self._obs = {}
         truncated = done and any(truncations.values()) and not any(terminations.values())

@@ -53,6 +53,8 @@ class UpdateLog:
     term_returns: dict[str, float] = field(default_factory=dict)
     metrics: dict[str, float] = field(default_factory=dict)
     style_metrics: dict[str, float] = field(default_factory=dict)
+    """Each style's indicator, mean over episodes with the style on minus off (``metric|param_high_minus_low``),
+    over the episodes that started from the scenario's own starts (a curriculum's starts depend on the style)."""
     opponents: dict[str, dict[str, float]] = field(default_factory=dict)
     learner_rating: float | None = None
     """The learner's Elo-style rating against its pool (self-play only)."""
@@ -306,7 +308,8 @@ class Trainer:
             for param, indicator in scenario.indicators.items():
                 metric = indicator.metric
                 value = summary.metrics[learner_team].get(metric)
-                if value is not None:
+                # A curriculum start depends on the style, which would confound the style's effect.
+                if value is not None and not summary.curriculum_start:
                     style_metrics.setdefault(f"{metric}|{param}", []).append((float(style[spec.index(param)]), float(value)))
             if self.pool.enabled:  # 5v5 only, whose summaries always carry the result
                 self.pool.record(opponent, summary.result[learner_team])

@@ -147,13 +147,15 @@ def test_the_attack_start_curriculum_moves_only_shot_style_starts_into_the_attac
     env = grf_single_player_v1.parallel_env(attack_start_share=1.0)
     plain = grf_single_player_v1.parallel_env()
     try:
-        balls = {}
+        balls, flags = {}, {}
         for name, style, target in (("shot", shot, env), ("navigate", navigate, env), ("paper", shot, plain)):
             xs = []
             for seed in range(12):
                 target.reset(seed=seed, options={"styles": {"team_0": style}})
                 xs.append(float(target.raw_observation()["ball"][0]))
+                flags.setdefault(name, set()).add(target.curriculum_start)
             balls[name] = np.array(xs)
+        assert flags == {"shot": {True}, "navigate": {False}, "paper": {False}}  # what the training log goes by
         assert balls["shot"].min() >= 0.4 - 1e-3 and balls["shot"].max() <= 0.8 + 1e-3
         assert balls["navigate"].min() < 0.4 and balls["paper"].min() < 0.4  # the paper's starts elsewhere
     finally:

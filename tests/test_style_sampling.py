@@ -192,3 +192,35 @@ def test_the_traffic_curriculum_is_refused_where_there_is_no_traffic():
         TrainConfig.for_scenario("grf-single-player", **{"styles.traffic_vehicles": 10})
     with pytest.raises(ValueError, match="traffic_vehicles must be 0"):
         TrainConfig.for_scenario("highway", **{"styles.traffic_vehicles": -1})
+
+
+def test_the_training_logs_style_effects_leave_out_episodes_from_curriculum_starts(tmp_path):
+    from envs.styles import GRF_SINGLE_PLAYER
+    from marl.adapters import EpisodeSummary
+    from marl.collector import Chunk
+    from marl.config import TrainConfig
+    from marl.ppo import LossStats
+    from marl.trainer import Trainer
+
+    config = TrainConfig.for_scenario("grf-single-player", updates=1, env_version=1,
+                                      **{"rollout.num_workers": 0, "rollout.envs_per_worker": 1,
+                                         "network.hidden": 8, "network.style_hidden": 4})
+    trainer = Trainer(config, tmp_path, tensorboard=False)
+    try:
+        spec = GRF_SINGLE_PLAYER
+
+        def episode(shot: float, pa_shots: float, curriculum: bool) -> tuple[str, EpisodeSummary]:
+            style = spec.to_vector({"shot_penalty_area": shot}, fill_neutral=True)
+            return "self", EpisodeSummary(mode="agents", steps=400, style={"team_0": style},
+                                          term_returns={"team_0": {"goal": 0.0}},
+                                          metrics={"team_0": {"penalty_area_shots": pa_shots}},
+                                          curriculum_start=curriculum)
+
+        chunk = Chunk(batch=None, episodes=[episode(1.0, 1.0, False), episode(1.0, 0.0, False),
+                                            episode(0.0, 0.0, False), episode(1.0, 3.0, True)])
+        log = trainer._summarise([chunk], LossStats(0, 0, 0, 0, 0, 0, 0), 0, 0.0, 1.0)
+    finally:
+        trainer.close()
+    # Paper's starts only: (1 + 0) / 2 - 0; with the curriculum episode it would be (1 + 0 + 3) / 3 - 0.
+    assert log.style_metrics["penalty_area_shots|shot_penalty_area_high_minus_low"] == pytest.approx(0.5)
+    assert log.metrics["penalty_area_shots"] == pytest.approx(1.0)  # the episode means keep every episode

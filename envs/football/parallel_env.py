@@ -110,6 +110,7 @@ class FootballStyleEnv(ParallelEnv):
         if attack_start_share > 0.0 and not scenario.random_layout:
             raise ValueError(f"{scenario.name} starts from a fixed layout; attack_start_share needs random layouts")
         self._attack_start_share = float(attack_start_share)
+        self.curriculum_start = False  # this episode started from the attack curriculum, not the paper's starts
         self._plan = episode_plan(scenario)
         self._difficulty = self._check_difficulty(opponent_difficulty)
 
@@ -226,6 +227,7 @@ class FootballStyleEnv(ParallelEnv):
             attack = (self._attack_start_share > 0.0 and self._asks_for_a_shot()
                       and self._rng.random() < self._attack_start_share)
             self._plan.layout = random_layout(self.scenario, self._rng, attack=attack)
+            self.curriculum_start = attack
         if options and "opponent_difficulty" in options:
             self._difficulty = self._check_difficulty(options["opponent_difficulty"])
         self._plan.difficulty = self._difficulty
