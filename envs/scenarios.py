@@ -416,8 +416,8 @@ SINGLE_PLAYER_SCENARIO = register_scenario(Scenario(
         "our player near it. A drill lasts at most 400 steps (40 seconds of play) and stops when a goal is scored."
     ),
     combination_sets={"navigate": ("area_x", "area_y", "move_type"), "shot": ("shot_type", "move_type")},
-    # Styles the shipped policy follows (move type, the wings and centre) and, last, one it does not
-    # (the back third), as measured in docs/results.md.
+    # Move type, a wing, the centre and both ends of the pitch: the shipped v1 policy met all four in 2 of 2
+    # episodes each (docs/results.md, "The demo"); the v0 policy it replaced never dropped back.
     demo=DemoSetup(("normal-031", "normal-016", "normal-028", "normal-034"), ("goals", "shots", "mean_x", "mean_y")),
     max_steps=400,
 ))

@@ -14,7 +14,7 @@
 # on --resume to anneal to the paper's starts; docs/training.md).
 # Each reward term's advantage is standardised on its own before the sum (ADV_NORM=per_term, as for
 # highway v1, docs/training.md); ADV_NORM=sum is the setting of the 2026-12-15/17 v1 runs: give it when
-# resuming them (checkpoints/grf-single-player-v1, checkpoints/grf-two-player-v1), as a resume takes the
+# resuming them (checkpoints/grf-single-player, the shipped single-player policy, and checkpoints/grf-two-player-v1), as a resume takes the
 # normalisation this script passes (it names the change on stderr). ADV_NORM=power (ADV_POWER, default 0.5)
 # lies between sum and per_term (docs/training.md, "Per-term critic").
 # ENV_VERSION=0 gives the recipe of the v0 policies (gamma 0.99, entropy 0.01, scalar critic).
@@ -29,8 +29,10 @@ cd "$(dirname "$0")/.."
 SCENARIO="${SCENARIO:?set SCENARIO to grf-single-player, grf-two-player or grf-5v5}"
 VERSION="${ENV_VERSION:-1}"
 if [ "$VERSION" != 0 ] && [ "$SCENARIO" != grf-5v5 ]; then DEFAULT_ENVS=8; else DEFAULT_ENVS=2; fi
-# The shipped v0 policies are in checkpoints/<scenario>; a v1 run trains in runs/<scenario>-v1 until it ships.
-if [ "$VERSION" = 0 ]; then RUN_DIR="${RUN_DIR:-checkpoints/$SCENARIO}"; else RUN_DIR="${RUN_DIR:-runs/$SCENARIO-v1}"; fi
+# The v0 policies are in checkpoints/<scenario>-v0 once a later one ships (single-player), else in
+# checkpoints/<scenario>; a v1 run trains in runs/<scenario>-v1 until it ships.
+V0_DIR="checkpoints/$SCENARIO"; if [ -d "checkpoints/$SCENARIO-v0" ]; then V0_DIR="checkpoints/$SCENARIO-v0"; fi
+if [ "$VERSION" = 0 ]; then RUN_DIR="${RUN_DIR:-$V0_DIR}"; else RUN_DIR="${RUN_DIR:-runs/$SCENARIO-v1}"; fi
 if [ "$VERSION" = 0 ]; then
   RECIPE=(--ppo.gamma 0.99 --ppo.entropy_coef 0.01)
 elif [ "$SCENARIO" = grf-5v5 ]; then
