@@ -1,8 +1,8 @@
 """Reward terms of ``grf_single_player_v3``: v2's, with the approach to the asked shot zone shaped ten times as strongly.
 
-Why (docs/training.md, "Why the shot styles fail from the paper's starts"): the v2 policy at update
-630 scores from 4 of 10 starts inside the penalty area when a shot from there is asked, yet from the
-paper's starts it carries the ball to x = 0.3-0.6, meets the defender and keeps the ball there for the
+Why (docs/training.md, "Why the shot styles fail from the paper's starts"): the v2 policy of updates
+620-650 scores from 4 of 10 starts inside the penalty area when a shot from there is asked, yet from the
+paper's starts it carries the ball to x = 0.3-0.5, meets the defender and keeps the ball there for the
 rest of the episode: 0 goals from an asked zone in 36 evaluation episodes. The only dense signal toward
 the zone is the approach term, and under ``advantage_norm power`` its share of the policy advantage's
 variance was 0.01, beside 0.25 for the shot term and 0.23 for the goal bonus.
