@@ -207,7 +207,7 @@ class FootballAdapter:
                 metrics=metrics,
                 result={team: int(np.sign(m["score"] - m["goals_conceded"])) for team, m in metrics.items()},
                 records={team: self.env.team_stats(team).to_json() for team in metrics},
-                curriculum_start=bool(getattr(self.env, "curriculum_start", False)),
+                curriculum_start=self.env.curriculum_start,
             )
             self._obs = {}
         truncated = done and any(truncations.values()) and not any(terminations.values())

@@ -76,8 +76,8 @@ def build_network(meta: Mapping[str, Any]) -> StyleActorCritic:
                             NetworkConfig(**meta["network"]), None if terms is None else tuple(terms))
 
 
-# The parts of a per-term critic that hold one entry per reward term (by row, for the value head's last layer).
-_PER_TERM = ("value_head.{last}.weight", "value_head.{last}.bias", "value_loc", "value_scale")
+# The tensors of a per-term critic that hold one entry per reward term (rows; value_moments: columns).
+_PER_TERM = ("value_head.{last}.weight", "value_head.{last}.bias", "value_loc", "value_scale", "value_moments")
 
 
 def warm_start(net: StyleActorCritic, source: str | Path, scenario: str) -> dict[str, list[str]]:
@@ -106,32 +106,30 @@ def warm_start(net: StyleActorCritic, source: str | Path, scenario: str) -> dict
                               "Give a run with the same network settings, or train from random weights")
     weights = data["weights"] if "weights" in data else data["network"]
     own = net.state_dict()
-    if net.value_terms is None:
-        own.update(weights)
-        net.load_state_dict(own)
-        return {"copied": [], "fresh": []}
-    last = len(net.value_head) - 1
-    per_term = {name.format(last=last) for name in _PER_TERM}
-    source_row = {term: row for row, term in enumerate(meta["value_terms"])}
-    rows = [(row, source_row[term]) for row, term in enumerate(net.value_terms) if term in source_row]
-    mismatched = [f"{name} {tuple(tensor.shape)} (this run: {tuple(own[name].shape)})" for name, tensor in weights.items()
-                  if name not in per_term and name != "value_moments" and name in own and own[name].shape != tensor.shape]
+    # A per-term critic's value rows and statistics follow the term names; every other tensor is copied whole.
+    per_term = set() if net.value_terms is None else {
+        name.format(last=len(net.value_head) - 1) for name in _PER_TERM}
+    mismatched = [f"{name} {tuple(tensor.shape)} (this run: {tuple(own[name].shape)})"
+                  for name, tensor in weights.items() if name in own and name not in per_term
+                  and own[name].shape != tensor.shape]
     if mismatched or set(weights) != set(own):
         detail = "; ".join(mismatched) or f"parameters {sorted(set(weights) ^ set(own))}"
         raise CheckpointError(f"init_from: {source} has another network shape: {detail}. "
                               "Give a run with the same network settings, or train from random weights")
+    terms = net.value_terms or ()
+    source_row = {term: row for row, term in enumerate(meta["value_terms"] or ())}
+    rows = [(row, source_row[term]) for row, term in enumerate(terms) if term in source_row]
     for name, tensor in weights.items():
-        if name == "value_moments":
+        if name not in per_term:
+            own[name] = tensor
+        elif name == "value_moments":  # (3, n_values): one column per term
             for row, old in rows:
                 own[name][:, row] = tensor[:, old]
-        elif name in per_term:
+        else:
             for row, old in rows:
                 own[name][row] = tensor[old]
-        else:
-            own[name] = tensor
     net.load_state_dict(own)
-    return {"copied": [t for t in net.value_terms if t in source_row],
-            "fresh": [t for t in net.value_terms if t not in source_row]}
+    return {"copied": [t for t in terms if t in source_row], "fresh": [t for t in terms if t not in source_row]}
 
 
 def save_policy(path: Path, net: StyleActorCritic, meta: dict, extra: dict | None = None) -> None:
