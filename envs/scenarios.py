@@ -125,6 +125,9 @@ class Scenario:
     traffic_kwarg: str | None = None
     """The env keyword that sets how many other vehicles share the road, if it has one (the traffic
     curriculum, ``TrainConfig.styles.traffic_vehicles``)."""
+    teacher: str | None = None
+    """``module:Class`` of a scripted driver that follows the styles by rule, for ``lcmsp imitate``
+    (:mod:`marl.imitation`): ``reset()`` at each episode's start, ``act(env)`` the action for the env's state."""
 
     # ------------------------------------------------------------- versions and envs
     def check_version(self, version: int) -> int:
@@ -384,6 +387,7 @@ HIGHWAY_SCENARIO = register_scenario(Scenario(
         "lane_middle": Indicator("share_middle", "in middle lanes ratio", "%", _PERCENT, needed=0.25),
         "lane_right": Indicator("share_right", "in right lane ratio", "%", _PERCENT, needed=0.25),
     },
+    teacher="envs.highway.driver:StyleDriver",
     adapter="one_agent", stats_reader=_highway_stats, mark_reader=_highway_mark, since_reader=_highway_since,
     metrics_reader=_highway_metrics, criteria=_highway_criteria, precondition=_no_crash,
     description=(

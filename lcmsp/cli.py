@@ -19,6 +19,7 @@ _COMMANDS: dict[str, str] = {
     "match": "lcmsp.commands.match",
     "translate": "lcmsp.commands.translate",
     "train": "lcmsp.commands.train",
+    "imitate": "lcmsp.commands.imitate",
     "instruct": "lcmsp.commands.instruct",
     "serve": "lcmsp.commands.serve",
 }

@@ -180,6 +180,13 @@ class TrainConfig:
         config.validate()
         return config
 
+    def road_kwargs(self) -> dict[str, int]:
+        """The env keyword of the traffic curriculum (``styles.traffic_vehicles``, ``styles.empty_road``), if set."""
+        if self.styles.traffic_vehicles > 0 or self.styles.empty_road:
+            return {get_scenario(self.scenario).traffic_kwarg: 0 if self.styles.empty_road
+                    else self.styles.traffic_vehicles}
+        return {}
+
     def validate(self) -> None:
         scenario = get_scenario(self.scenario)
         positive = {"updates": self.updates, "checkpoint_every": self.checkpoint_every,

@@ -133,9 +133,7 @@ class Trainer:
             worker_kwargs["style_eval_share"] = config.styles.eval_share
         if config.styles.attack_start_share > 0.0:
             worker_kwargs["attack_start_share"] = config.styles.attack_start_share
-        if config.styles.traffic_vehicles > 0 or config.styles.empty_road:
-            worker_kwargs[get_scenario(config.scenario).traffic_kwarg] = (
-                0 if config.styles.empty_road else config.styles.traffic_vehicles)
+        worker_kwargs.update(config.road_kwargs())
         self.lags = None
         if config.styles.adaptive_share > 0.0:
             worker_kwargs["style_adaptive_share"] = config.styles.adaptive_share

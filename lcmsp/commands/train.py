@@ -15,7 +15,7 @@ HELP = "train a style-conditioned policy (dual-clip PPO) and write checkpoints, 
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--scenario", required=True, choices=scenario_names())
+    add_config_arguments(parser)
     parser.add_argument("--run-dir", default=None, help="output folder (default runs/<scenario>-seed<seed>)")
     parser.add_argument("--resume", action="store_true", help="continue the run in --run-dir from its checkpoint")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -23,6 +23,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="where rollout workers run (same as --rollout.backend)")
     parser.add_argument("--address", dest="cfg:rollout.ray_address", default=None, metavar="ADDR",
                         help="Ray cluster address for --backend ray (same as --rollout.ray_address)")
+
+
+def add_config_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--scenario`` and one option per :class:`TrainConfig` field (``dest`` ``cfg:<field>``)."""
+    parser.add_argument("--scenario", required=True, choices=scenario_names())
     defaults = TrainConfig()
     for name, kind in field_types(defaults).items():
         if name == "scenario":

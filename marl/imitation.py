@@ -1,0 +1,224 @@
+"""Imitation of a scripted teacher (DAgger), to start a style-conditioned policy before PPO.
+
+PPO alone has not taught the highway policy to overtake, which Speed = 1 needs
+among highway-v0's traffic (docs/training.md). A scripted driver that follows
+every style by rule (:class:`envs.highway.driver.StyleDriver`) can: this module
+copies it into the policy network, and ``lcmsp train --init_from`` then trains
+that network on the style rewards as usual.
+
+DAgger (Ross, Gordon and Bagnell, AISTATS 2011): round 0 lets the teacher
+drive; in round ``i`` each step's action is the teacher's with probability
+``beta ** i`` and else the policy's own (sampled), and every visited state is
+labelled with the teacher's action. The policy trains on all the rounds' states
+(cross-entropy on the teacher's actions), so it learns to recover from the states
+its own mistakes lead to, which copying the teacher's drives alone never shows it.
+The critic trains beside it on the discounted return of each reward term along
+the drives (per term for a per-term critic), so that PPO starts with values
+that fit the policy it starts from.
+
+The teacher is the scenario's (:attr:`envs.scenarios.Scenario.teacher`); it reads
+the env's state, which the policy does not see. The network is the one
+``lcmsp train`` builds from the same :class:`~marl.config.TrainConfig`, so the
+written ``policy.pt`` is what ``--init_from`` and the evaluation commands load.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import torch
+
+from envs.scenarios import get_scenario
+from envs.styles import StyleGenerator
+from marl.adapters import make_adapter
+from marl.checkpoint import POLICY, network_meta, save_policy
+from marl.config import TrainConfig
+from marl.networks import StyleActorCritic
+
+LOG = "imitation.jsonl"
+"""One line per DAgger round in the run folder."""
+
+
+@dataclass
+class ImitationConfig:
+    """The DAgger schedule and the supervised updates."""
+
+    rounds: int = 6
+    """DAgger rounds; round 0 is the teacher's own drives."""
+    episodes: int = 40
+    """Episodes per round."""
+    beta: float = 0.5
+    """In round i the teacher acts with probability beta ** i, else the policy does."""
+    epochs: int = 4
+    """Passes over all the rounds' states after each round."""
+    batch_size: int = 512
+    learning_rate: float = 1e-3
+    value_coef: float = 0.5
+    """Weight of the critic's loss beside the policy's cross-entropy."""
+
+    def validate(self) -> None:
+        if self.rounds < 1 or self.episodes < 1 or self.epochs < 1 or self.batch_size < 1:
+            raise ValueError("rounds, episodes, epochs and batch_size must be at least 1")
+        if not 0.0 <= self.beta <= 1.0:
+            raise ValueError(f"beta must lie in [0, 1], got {self.beta}")
+        if self.learning_rate <= 0 or self.value_coef < 0:
+            raise ValueError("learning_rate must be positive and value_coef at least 0")
+
+
+def load_teacher(scenario: str) -> Any:
+    """A new instance of the scenario's teacher; a ValueError names the scenarios that have one."""
+    path = get_scenario(scenario).teacher
+    if path is None:
+        from envs.scenarios import scenario_names
+
+        have = [name for name in scenario_names() if get_scenario(name).teacher is not None]
+        raise ValueError(f"{scenario} has no scripted teacher to imitate; scenarios with one: {', '.join(have)}")
+    module, _, name = path.partition(":")
+    return getattr(importlib.import_module(module), name)()
+
+
+def discounted_returns(rewards: np.ndarray, gamma: float) -> np.ndarray:
+    """Per-step discounted returns of one episode's (T, K) rewards, not bootstrapped past its end."""
+    out = np.zeros_like(rewards, dtype=np.float64)
+    running = np.zeros(rewards.shape[1:], dtype=np.float64)
+    for t in range(len(rewards) - 1, -1, -1):
+        running = rewards[t] + gamma * running
+        out[t] = running
+    return out.astype(np.float32)
+
+
+class Imitation:
+    """DAgger for one-agent scenarios (highway); see the module docstring."""
+
+    def __init__(self, config: TrainConfig, run_dir: str | Path, imitation: ImitationConfig | None = None,
+                 env_kwargs: dict | None = None, teacher_factory: Callable[[], Any] | None = None) -> None:
+        config.validate()
+        self.config, self.imitation = config, imitation or ImitationConfig()
+        self.imitation.validate()
+        self.run_dir = Path(run_dir)
+        if (self.run_dir / POLICY).exists():
+            raise ValueError(f"{self.run_dir} already holds a policy ({POLICY}); give another --run-dir")
+        torch.set_num_threads(config.torch_threads)
+        self.teacher = (teacher_factory or (lambda: load_teacher(config.scenario)))()
+        self.adapter = make_adapter(config.scenario, config.env_version, **{**config.road_kwargs(), **(env_kwargs or {})})
+        if self.adapter.n_slots != 1:
+            raise ValueError(f"{config.scenario} has {self.adapter.n_slots} agents; imitation plays one-agent "
+                             "scenarios (highway)")
+        a = self.adapter
+        torch.manual_seed(config.seed)
+        self.net = StyleActorCritic(a.obs_dim, a.style_dim, a.n_actions, a.n_ids, a.state_dim, config.network,
+                                    a.term_names if config.critic.per_term else None)
+        self.optimizer = torch.optim.Adam(self.net.parameters(), lr=self.imitation.learning_rate)
+        self.rng = np.random.default_rng(config.seed)
+        self.generator = torch.Generator().manual_seed(config.seed)
+        self._data: dict[str, list[np.ndarray]] = {k: [] for k in ("obs", "style", "mask", "action", "returns")}
+        self.history: list[dict] = []
+
+    # ------------------------------------------------------------ collection
+    def _episode(self, teacher_share: float, seed: int) -> dict[str, Any]:
+        a = self.adapter
+        styles = None
+        if self.rng.random() < self.config.styles.eval_share:
+            styles = {"ego": StyleGenerator(a.spec, seed=int(self.rng.integers(2**31))).sample_eval_like()}
+        arrays = a.reset(seed, "agents", styles)
+        self.teacher.reset()
+        rows: dict[str, list] = {k: [] for k in ("obs", "style", "mask", "action", "rewards")}
+        agree = 0
+        while True:
+            label = int(self.teacher.act(a.env))
+            with torch.no_grad():
+                own, _, _ = self.net.act(torch.as_tensor(arrays.obs), torch.as_tensor(arrays.style),
+                                         torch.as_tensor(arrays.mask), torch.as_tensor(a.slot_ids),
+                                         generator=self.generator)
+            own_action = int(own[0])
+            agree += own_action == label
+            rows["obs"].append(arrays.obs[0])
+            rows["style"].append(arrays.style[0])
+            rows["mask"].append(arrays.mask[0])
+            rows["action"].append(label)
+            action = label if self.rng.random() < teacher_share else own_action
+            result = a.step(np.array([action]))
+            rows["rewards"].append(result.term_rewards[0] if self.config.critic.per_term else result.rewards)
+            arrays = result.arrays
+            if result.done:
+                break
+        returns = discounted_returns(np.asarray(rows["rewards"], dtype=np.float32), self.config.ppo.gamma)
+        for key in ("obs", "style", "mask", "action"):
+            self._data[key].append(np.asarray(rows[key]))
+        self._data["returns"].append(returns)
+        record = result.summary.records["ego"]
+        return {"steps": len(rows["action"]), "agree": agree / len(rows["action"]), "record": record,
+                "return": float(np.sum(rows["rewards"]))}
+
+    # ------------------------------------------------------------ training
+    def _train(self) -> dict[str, float]:
+        obs = torch.as_tensor(np.concatenate(self._data["obs"]))
+        style = torch.as_tensor(np.concatenate(self._data["style"]))
+        mask = torch.as_tensor(np.concatenate(self._data["mask"]))
+        action = torch.as_tensor(np.concatenate(self._data["action"]))
+        returns = torch.as_tensor(np.concatenate(self._data["returns"]))
+        ids = torch.zeros(len(action), dtype=torch.int64)
+        if self.net.value_norm:
+            self.net.update_value_norm(returns, beta=0.0)  # the statistics of every return so far
+        scale = self.net.value_scale if self.net.value_norm else returns.std(0).clamp_min(1e-3)
+        n, cfg = len(action), self.imitation
+        losses, accuracy = [], []
+        for _ in range(cfg.epochs):
+            order = torch.randperm(n, generator=self.generator)
+            for start in range(0, n, cfg.batch_size):
+                rows = order[start:start + cfg.batch_size]
+                logits, values = self.net(obs[rows], style[rows], mask[rows], ids[rows])
+                policy_loss = torch.nn.functional.cross_entropy(logits, action[rows])
+                value_loss = (((values - returns[rows]) / scale) ** 2).mean()
+                loss = policy_loss + cfg.value_coef * value_loss
+                self.optimizer.zero_grad()
+                loss.backward()
+                self.optimizer.step()
+                losses.append((policy_loss.item(), value_loss.item()))
+                accuracy.append(float((logits.argmax(-1) == action[rows]).float().mean()))
+        last = max(1, len(losses) // cfg.epochs)  # the last epoch's batches
+        return {"states": n, "policy_loss": float(np.mean([p for p, _ in losses[-last:]])),
+                "value_loss": float(np.mean([v for _, v in losses[-last:]])),
+                "train_accuracy": float(np.mean(accuracy[-last:]))}
+
+    # ------------------------------------------------------------ the loop
+    def run(self, progress: Callable[[dict], None] | None = None) -> list[dict]:
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        (self.run_dir / "config.json").write_text(json.dumps(
+            {**self.config.to_dict(), "imitation": asdict(self.imitation)}, indent=2))
+        scenario = get_scenario(self.config.scenario)
+        for round_index in range(self.imitation.rounds):
+            started = time.perf_counter()
+            share = 1.0 if round_index == 0 else self.imitation.beta ** round_index
+            episodes = [self._episode(share, int(np.random.SeedSequence([self.config.seed, round_index, e])
+                                                 .generate_state(1)[0]))
+                        for e in range(self.imitation.episodes)]
+            trained = self._train()
+            crashed = [bool(e["record"].get("crashed", False)) for e in episodes]
+            line = {"round": round_index, "teacher_share": share, "episodes": len(episodes),
+                    "steps": int(sum(e["steps"] for e in episodes)),
+                    "policy_agrees": float(np.mean([e["agree"] for e in episodes])),
+                    "mean_return": float(np.mean([e["return"] for e in episodes])),
+                    "crashed": float(np.mean(crashed)) if scenario.name == "highway" else None,
+                    "seconds": time.perf_counter() - started, **trained}
+            self.history.append(line)
+            with open(self.run_dir / LOG, "a") as file:
+                file.write(json.dumps(line) + "\n")
+            self.save()
+            if progress is not None:
+                progress(line)
+        return self.history
+
+    def save(self) -> None:
+        meta = network_meta(self.net, self.config.scenario, self.config.network, self.adapter.state_dim,
+                            self.config.env_version)
+        save_policy(self.run_dir / POLICY, self.net, meta, {"imitation": self.history})
+
+    def close(self) -> None:
+        self.adapter.close()

@@ -1,0 +1,85 @@
+"""DAgger imitation of the scripted highway driver (marl.imitation, `lcmsp imitate`), end to end on the real env."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from envs.highway.driver import StyleDriver
+from lcmsp.cli import main
+from marl.checkpoint import load_file, load_inference_policy
+from marl.config import TrainConfig
+from marl.imitation import Imitation, ImitationConfig, discounted_returns
+
+# Few vehicles keep the drives short to simulate; the driver's rules are the same.
+SMALL = ["--scenario", "highway", "--env_version", "2", "--styles.traffic_vehicles", "5", "--critic.per_term", "true",
+         "--network.value_norm", "true", "--network.hidden", "64", "--seed", "3"]
+
+
+def test_discounted_returns_by_hand():
+    rewards = np.array([[1.0, 0.0], [0.0, 2.0], [3.0, 1.0]], dtype=np.float32)
+    # gamma 0.5: the last step's rewards; then 0 + 0.5 * 3, 2 + 0.5 * 1; then 1 + 0.5 * 1.5, 0 + 0.5 * 2.5
+    assert discounted_returns(rewards, 0.5).tolist() == [[1.75, 1.25], [1.5, 2.5], [3.0, 1.0]]
+
+
+def _teacher_agreement(policy, seed: int) -> float:
+    """Share of a fresh teacher drive's steps where the policy's greedy action is the teacher's."""
+    from envs.highway.parallel import HighwayParallelEnv
+    from envs.highway.style_env_v1 import HighwayStyleConfigV1
+    from envs.highway.style_env_v2 import HighwayStyleEnvV2
+
+    env = HighwayParallelEnv(HighwayStyleEnvV2(HighwayStyleConfigV1(vehicles_count=5)))
+    observations, _ = env.reset(seed=seed, options={"style": {"speed": 1.0, "lane_middle": 1}})
+    driver, same, steps = StyleDriver(), 0, 0
+    while env.agents:
+        label = driver.act(env)
+        same += policy.act(observations, deterministic=True)["ego"] == label
+        steps += 1
+        observations, *_ = env.step({"ego": label})
+    return same / steps
+
+
+def test_imitate_writes_a_policy_that_drives_like_the_teacher_and_train_starts_from_it(tmp_path, capsys):
+    run = tmp_path / "imitate"
+    assert main(["imitate", *SMALL, "--run-dir", str(run), "--rounds", "2", "--episodes", "3", "--epochs", "6"]) == 0
+    lines = [json.loads(line) for line in (run / "imitation.jsonl").read_text().splitlines()]
+    assert [line["round"] for line in lines] == [0, 1]
+    assert [line["teacher_share"] for line in lines] == [1.0, 0.5]
+    assert lines[1]["states"] == lines[0]["steps"] + lines[1]["steps"]  # the rounds' states are kept
+    policy = load_inference_policy(run)
+    assert policy.env_version == 2
+    untrained = Imitation(TrainConfig.for_scenario("highway", env_version=2, seed=3, **{"network.hidden": 64}),
+                          tmp_path / "untrained")
+    before = _teacher_agreement(load_inference_policy_from(untrained), seed=11)
+    after = _teacher_agreement(policy, seed=11)
+    assert after > 0.8 and after > before + 0.3
+    # The critic learnt the returns' scale: PopArt statistics moved off their initial (0, 1).
+    weights = load_file(run)["weights"]
+    assert not torch.allclose(weights["value_scale"], torch.ones_like(weights["value_scale"]))
+
+    trained = tmp_path / "train"
+    assert main(["train", *SMALL, "--run-dir", str(trained), "--init_from", str(run), "--updates", "1",
+                 "--rollout.num_workers", "0", "--rollout.envs_per_worker", "1", "--rollout.batch_size", "64",
+                 "--rollout.trajectory_length", "64", "--no-progress"]) == 0
+    assert "init_from" in capsys.readouterr().err
+
+
+def load_inference_policy_from(job: Imitation):
+    """The untrained network of an Imitation job, as a policy."""
+    from marl.checkpoint import InferencePolicy
+
+    return InferencePolicy(job.net, "highway", env_version=2)
+
+
+def test_refusals_name_the_problem(tmp_path):
+    with pytest.raises(ValueError, match="no scripted teacher.*highway"):
+        Imitation(TrainConfig.for_scenario("grf-single-player", env_version=1), tmp_path / "a")
+    run = tmp_path / "b"
+    assert main(["imitate", *SMALL, "--run-dir", str(run), "--rounds", "1", "--episodes", "1", "--epochs", "1"]) == 0
+    with pytest.raises(ValueError, match="already holds a policy"):
+        Imitation(TrainConfig.for_scenario("highway", env_version=2), run)
+    with pytest.raises(ValueError, match="beta"):
+        ImitationConfig(beta=1.5).validate()
