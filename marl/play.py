@@ -81,6 +81,8 @@ def play(env: Any, policy: Any, hooks: Iterable[Hook] = (), *, seed: int | None 
         raise ValueError(f"max_steps must be at least 1, got {max_steps}")
     hooks = list(hooks)
     observations, infos = env.reset(seed=seed, options=dict(options) if options else None)
+    if hasattr(policy, "on_reset"):  # a policy that reads the env itself (marl.policy.TeacherPolicy)
+        policy.on_reset(env)
     for hook in hooks:
         hook.on_reset(env, observations, infos)
     returns: dict[str, float] = dict.fromkeys(observations, 0.0)

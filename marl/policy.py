@@ -43,8 +43,32 @@ class RandomPolicy:
         return actions
 
 
+class TeacherPolicy:
+    """The scenario's scripted teacher (:attr:`envs.scenarios.Scenario.teacher`) as a policy, for one-agent
+    scenarios: it reads the env's state, so :func:`marl.play.play` hands it the env at each reset (``on_reset``)."""
+
+    def __init__(self, scenario: str) -> None:
+        from marl.imitation import load_teacher
+
+        self.scenario = scenario
+        self.teacher = load_teacher(scenario)
+        self.env_version = max(get_scenario(scenario).versions)
+        """The env version it is evaluated on (any would do: it reads the simulation, not the observation)."""
+        self._env: Any = None
+
+    def on_reset(self, env: Any) -> None:
+        self._env = env
+        self.teacher.reset()
+
+    def act(self, observations: Mapping[str, Any], *, deterministic: bool = False) -> dict[str, int]:
+        if self._env is None:
+            raise RuntimeError("the teacher acts on an env it was given: play it with marl.play.play")
+        return {agent: int(self.teacher.act(self._env)) for agent in observations}
+
+
 def load_policy(source: str, scenario: str, seed: int | None = None, torch_threads: int | None = 1) -> Policy:
-    """``"random"``, or the path of a checkpoint written by ``lcmsp train``.
+    """``"random"``, ``"teacher"`` (the scenario's scripted teacher), or the path of a checkpoint written by
+    ``lcmsp train`` or ``lcmsp imitate``.
 
     A trained policy acts for a handful of agents at a time, which one thread
     does fastest: with more, torch's threads contend with the envs and other
@@ -54,6 +78,8 @@ def load_policy(source: str, scenario: str, seed: int | None = None, torch_threa
     """
     if source == "random":
         return RandomPolicy(scenario, seed)
+    if source == "teacher":
+        return TeacherPolicy(scenario)
     from marl.checkpoint import load_inference_policy
 
     if torch_threads is not None:

@@ -83,3 +83,30 @@ def test_refusals_name_the_problem(tmp_path):
         Imitation(TrainConfig.for_scenario("highway", env_version=2), run)
     with pytest.raises(ValueError, match="beta"):
         ImitationConfig(beta=1.5).validate()
+
+
+def test_the_teacher_plays_as_a_policy_through_play_as_it_drives_the_env_directly():
+    from envs.scenarios import get_scenario
+    from marl.play import play
+    from marl.policy import load_policy
+
+    style = {"styles": {"ego": HIGHWAY_STYLE}}
+    env = get_scenario("highway").make_env(2, vehicles_count=5)
+    teacher = load_policy("teacher", "highway")
+    assert teacher.env_version == 2
+    result = play(env, teacher, seed=21, options=style)
+    through_play = env.team_stats().as_dict()
+
+    direct = get_scenario("highway").make_env(2, vehicles_count=5)
+    direct.reset(seed=21, options=style)
+    driver, steps = StyleDriver(), 0
+    while direct.agents:
+        direct.step({"ego": driver.act(direct)})
+        steps += 1
+    assert result.steps == steps and through_play == direct.team_stats().as_dict()
+    assert through_play["average_speed_mps"] > 26.0  # Speed 1 on a light road: the driver's own drive
+    with pytest.raises(ValueError, match="no scripted teacher"):
+        load_policy("teacher", "grf-5v5")
+
+
+HIGHWAY_STYLE = [1.0, 0.5, 0.5, 0.0, 0.0, 0.0]  # Speed 1, the rest neutral

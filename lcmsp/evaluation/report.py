@@ -358,4 +358,7 @@ def _header(results: Results) -> str:
     if config.get("policy") == "random":
         lines += ["", "> The policy is uniform random over legal actions: these numbers measure the evaluation "
                       "pipeline and the chance level, not a trained multi-style policy."]
+    if config.get("policy") == "teacher":
+        lines += ["", "> The policy is the scenario's scripted teacher (a rule-based driver that reads the "
+                      "simulation's state), the one `lcmsp imitate` copies: not a trained multi-style policy."]
     return "\n".join(lines)
