@@ -113,12 +113,13 @@ class StyleDriver:
         self._lane: int | None = None
         self._since_change_s = 0.0  # since the previous change or the episode's start, as the env's T(ω) counts
         self._changes = 0
+        self._min_speed = 20.0  # the lowest target speed, read from the ego at each step
 
     # ------------------------------------------------------------------ acting
     def act(self, env: Any) -> int:
         """The action for ``env``'s current state (``env``: the gymnasium env, or a wrapper with ``inner``)."""
         env = getattr(env, "inner", env)
-        sim, s = env.sim, self.settings
+        sim = env.sim
         ego, road = sim.vehicle, sim.road
         step_s = 1.0 / env.config.policy_frequency_hz
         lanes_count = env.config.lanes_count
