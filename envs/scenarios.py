@@ -126,7 +126,7 @@ class Scenario:
     """The env keyword that sets how many other vehicles share the road, if it has one (the traffic
     curriculum, ``TrainConfig.styles.traffic_vehicles``)."""
     teacher: str | None = None
-    """``module:Class`` of a scripted driver that follows the styles by rule, for ``lcmsp imitate``
+    """``module:Class`` of a scripted player that follows the styles by rule, for ``lcmsp imitate``
     (:mod:`marl.imitation`): ``reset()`` at each episode's start, ``act(env)`` the action for the env's state."""
 
     # ------------------------------------------------------------- versions and envs
@@ -423,7 +423,7 @@ SINGLE_PLAYER_SCENARIO = register_scenario(Scenario(
     # Move type, a wing, the centre and both ends of the pitch: the shipped v1 policy met all four in 2 of 2
     # episodes each (docs/results.md, "The demo"); the v0 policy it replaced never dropped back.
     demo=DemoSetup(("normal-031", "normal-016", "normal-028", "normal-034"), ("goals", "shots", "mean_x", "mean_y")),
-    max_steps=400,
+    max_steps=400,    teacher="envs.football.teacher:StylePlayer",
 ))
 
 TWO_PLAYER_SCENARIO = register_scenario(Scenario(

@@ -94,7 +94,7 @@ def discounted_returns(rewards: np.ndarray, gamma: float) -> np.ndarray:
 
 
 class Imitation:
-    """DAgger for one-agent scenarios (highway); see the module docstring."""
+    """DAgger for one-agent scenarios (highway, grf-single-player); see the module docstring."""
 
     def __init__(self, config: TrainConfig, run_dir: str | Path, imitation: ImitationConfig | None = None,
                  env_kwargs: dict | None = None, teacher_factory: Callable[[], Any] | None = None) -> None:
@@ -109,7 +109,8 @@ class Imitation:
         self.adapter = make_adapter(config.scenario, config.env_version, **{**config.road_kwargs(), **(env_kwargs or {})})
         if self.adapter.n_slots != 1:
             raise ValueError(f"{config.scenario} has {self.adapter.n_slots} agents; imitation plays one-agent "
-                             "scenarios (highway)")
+                             "scenarios (highway, grf-single-player)")
+        self.team = get_scenario(config.scenario).learner_team
         a = self.adapter
         torch.manual_seed(config.seed)
         self.net = StyleActorCritic(a.obs_dim, a.style_dim, a.n_actions, a.n_ids, a.state_dim, config.network,
@@ -117,7 +118,8 @@ class Imitation:
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=self.imitation.learning_rate)
         self.rng = np.random.default_rng(config.seed)
         self.generator = torch.Generator().manual_seed(config.seed)
-        self._data: dict[str, list[np.ndarray]] = {k: [] for k in ("obs", "style", "mask", "action", "returns")}
+        self._centralized = a.state_dim is not None  # the critic reads the global state (football)
+        self._data: dict[str, list[np.ndarray]] = {k: [] for k in ("obs", "style", "mask", "state", "action", "returns")}
         self.history: list[dict] = []
 
     # ------------------------------------------------------------ collection
@@ -125,22 +127,25 @@ class Imitation:
         a = self.adapter
         styles = None
         if self.rng.random() < self.config.styles.eval_share:
-            styles = {"ego": StyleGenerator(a.spec, seed=int(self.rng.integers(2**31))).sample_eval_like()}
+            styles = {self.team: StyleGenerator(a.spec, seed=int(self.rng.integers(2**31))).sample_eval_like()}
         arrays = a.reset(seed, "agents", styles)
         self.teacher.reset()
-        rows: dict[str, list] = {k: [] for k in ("obs", "style", "mask", "action", "rewards")}
+        rows: dict[str, list] = {k: [] for k in ("obs", "style", "mask", "state", "action", "rewards")}
         agree = 0
         while True:
             label = int(self.teacher.act(a.env))
             with torch.no_grad():
+                state = torch.as_tensor(arrays.state) if self._centralized else None
                 own, _, _ = self.net.act(torch.as_tensor(arrays.obs), torch.as_tensor(arrays.style),
-                                         torch.as_tensor(arrays.mask), torch.as_tensor(a.slot_ids),
+                                         torch.as_tensor(arrays.mask), torch.as_tensor(a.slot_ids), state,
                                          generator=self.generator)
             own_action = int(own[0])
             agree += own_action == label
             rows["obs"].append(arrays.obs[0])
             rows["style"].append(arrays.style[0])
             rows["mask"].append(arrays.mask[0])
+            if self._centralized:
+                rows["state"].append(arrays.state[0])
             rows["action"].append(label)
             action = label if self.rng.random() < teacher_share else own_action
             result = a.step(np.array([action]))
@@ -149,10 +154,10 @@ class Imitation:
             if result.done:
                 break
         returns = discounted_returns(np.asarray(rows["rewards"], dtype=np.float32), self.config.ppo.gamma)
-        for key in ("obs", "style", "mask", "action"):
+        for key in ("obs", "style", "mask", "action") + (("state",) if self._centralized else ()):
             self._data[key].append(np.asarray(rows[key]))
         self._data["returns"].append(returns)
-        record = result.summary.records["ego"]
+        record = result.summary.records[self.team]
         return {"steps": len(rows["action"]), "agree": agree / len(rows["action"]), "record": record,
                 "return": float(np.sum(rows["rewards"]))}
 
@@ -163,6 +168,7 @@ class Imitation:
         mask = torch.as_tensor(np.concatenate(self._data["mask"]))
         action = torch.as_tensor(np.concatenate(self._data["action"]))
         returns = torch.as_tensor(np.concatenate(self._data["returns"]))
+        state = torch.as_tensor(np.concatenate(self._data["state"])) if self._centralized else None
         ids = torch.zeros(len(action), dtype=torch.int64)
         if self.net.value_norm:
             self.net.update_value_norm(returns, beta=0.0)  # the statistics of every return so far
@@ -173,7 +179,8 @@ class Imitation:
             order = torch.randperm(n, generator=self.generator)
             for start in range(0, n, cfg.batch_size):
                 rows = order[start:start + cfg.batch_size]
-                logits, values = self.net(obs[rows], style[rows], mask[rows], ids[rows])
+                logits, values = self.net(obs[rows], style[rows], mask[rows], ids[rows],
+                                          state[rows] if state is not None else None)
                 policy_loss = torch.nn.functional.cross_entropy(logits, action[rows])
                 value_loss = (((values - returns[rows]) / scale) ** 2).mean()
                 loss = policy_loss + cfg.value_coef * value_loss
@@ -206,6 +213,8 @@ class Imitation:
                     "policy_agrees": float(np.mean([e["agree"] for e in episodes])),
                     "mean_return": float(np.mean([e["return"] for e in episodes])),
                     "crashed": float(np.mean(crashed)) if scenario.name == "highway" else None,
+                    "goals": (float(np.mean([e["record"].get("goals_for", 0) for e in episodes]))
+                              if scenario.name != "highway" else None),
                     "seconds": time.perf_counter() - started, **trained}
             self.history.append(line)
             with open(self.run_dir / LOG, "a") as file:

@@ -75,8 +75,8 @@ def load_inference_policy_from(job: Imitation):
 
 
 def test_refusals_name_the_problem(tmp_path):
-    with pytest.raises(ValueError, match="no scripted teacher.*highway"):
-        Imitation(TrainConfig.for_scenario("grf-single-player", env_version=1), tmp_path / "a")
+    with pytest.raises(ValueError, match="no scripted teacher.*highway, grf-single-player"):
+        Imitation(TrainConfig.for_scenario("grf-two-player", env_version=1), tmp_path / "a")
     run = tmp_path / "b"
     assert main(["imitate", *SMALL, "--run-dir", str(run), "--rounds", "1", "--episodes", "1", "--epochs", "1"]) == 0
     with pytest.raises(ValueError, match="already holds a policy"):
@@ -110,3 +110,16 @@ def test_the_teacher_plays_as_a_policy_through_play_as_it_drives_the_env_directl
 
 
 HIGHWAY_STYLE = [1.0, 0.5, 0.5, 0.0, 0.0, 0.0]  # Speed 1, the rest neutral
+
+
+def test_imitate_plays_the_single_player_drill_with_its_scripted_footballer(tmp_path):
+    """One DAgger round on the real football engine: the teacher's drills are recorded with their goals,
+    and the written policy loads for the scenario's env version."""
+    run = tmp_path / "football"
+    assert main(["imitate", "--scenario", "grf-single-player", "--env_version", "1", "--critic.per_term", "true",
+                 "--network.hidden", "32", "--seed", "4", "--run-dir", str(run), "--rounds", "1", "--episodes", "2",
+                 "--epochs", "1"]) == 0
+    line = json.loads((run / "imitation.jsonl").read_text())
+    assert line["episodes"] == 2 and line["crashed"] is None and line["goals"] >= 0.0
+    assert line["states"] == line["steps"] > 0
+    assert load_inference_policy(run).env_version == 1

@@ -359,6 +359,12 @@ class FootballStyleEnv(ParallelEnv):
             raise ValueError(f"unknown team {team!r}; give team_0 or team_1")
         return self._encoder.state(self._views[self._team_side[int(team[-1])]])
 
+    def team_view(self, team: str):
+        """The latest observation from ``team``'s side (a :class:`~envs.football.team_view.TeamView`), for scripted players."""
+        if team not in ("team_0", "team_1"):
+            raise ValueError(f"unknown team {team!r}; give team_0 or team_1")
+        return self._views[self._team_side[int(team[-1])]]
+
     def raw_observation(self) -> dict:
         """The engine's latest raw observation (left team's frame), e.g. for replays; do not modify it."""
         return self._engine.last_observation

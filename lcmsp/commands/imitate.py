@@ -42,6 +42,8 @@ def run(args: argparse.Namespace) -> int:
 
     def report(line: dict) -> None:
         crashed = "" if line["crashed"] is None else f", crashed {line['crashed']:.0%}"
+        if line.get("goals") is not None:
+            crashed += f", goals per episode {line['goals']:.2f}"
         print(f"round {line['round']}: teacher share {line['teacher_share']:.3f}, policy agrees "
               f"{line['policy_agrees']:.1%}{crashed}, mean return {line['mean_return']:.1f}; trained on "
               f"{line['states']} states, accuracy {line['train_accuracy']:.1%} ({line['seconds']:.0f} s)",

@@ -359,6 +359,6 @@ def _header(results: Results) -> str:
         lines += ["", "> The policy is uniform random over legal actions: these numbers measure the evaluation "
                       "pipeline and the chance level, not a trained multi-style policy."]
     if config.get("policy") == "teacher":
-        lines += ["", "> The policy is the scenario's scripted teacher (a rule-based driver that reads the "
+        lines += ["", "> The policy is the scenario's scripted teacher (a rule-based player that reads the "
                       "simulation's state), the one `lcmsp imitate` copies: not a trained multi-style policy."]
     return "\n".join(lines)

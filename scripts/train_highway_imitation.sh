@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Highway by imitation, then PPO (docs/training.md, "Highway: imitation, then PPO"): copy the scripted style
+# driver (envs/highway/driver.py) into the policy network by DAgger (lcmsp imitate, into IMITATE_DIR), then
+# train that network on the lcmsp/HighwayStyle-v2 style rewards (lcmsp train --init_from, into RUN_DIR).
+# Run it again to continue: the imitation is skipped once IMITATE_DIR holds its policy, and the training
+# resumes from RUN_DIR's checkpoint. The fine-tune keeps the copy's driving close at first: learning rate 1e-4,
+# entropy 0.01 from the start (no anneal from 0.03, which would scatter the copied choices), advantages
+# summed (ADV_NORM=sum), PopArt value normalisation (the critic learnt the returns' scale in the imitation).
+# Usage: [RUN_DIR=runs/highway-imitate-ppo] [IMITATE_DIR=runs/highway-imitate] [UPDATES=N] [THREADS=1]
+#        ./scripts/train_highway_imitation.sh [overrides for lcmsp train]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+RUN_DIR="${RUN_DIR:-runs/highway-imitate-ppo}"
+IMITATE_DIR="${IMITATE_DIR:-runs/highway-imitate}"
+SEED="${SEED:-0}"
+if [ ! -f "$IMITATE_DIR/policy.pt" ]; then
+  .venv/bin/lcmsp imitate --scenario highway --env_version 2 --network.value_norm true --critic.per_term true \
+    --styles.eval_share 0.5 --ppo.gamma 0.99 --seed "$SEED" --torch_threads "${THREADS:-1}" \
+    --run-dir "$IMITATE_DIR" --rounds "${ROUNDS:-6}" --episodes "${EPISODES:-40}"
+fi
+if [ -f "$RUN_DIR/checkpoint.pt" ]; then START=(--resume); else START=(--init_from "$IMITATE_DIR"); fi
+RUN_DIR="$RUN_DIR" ENV_VERSION=2 VALUE_NORM=true WORKERS="${WORKERS:-1}" ENVS="${ENVS:-4}" UPDATES="${UPDATES:-1000}" \
+  ADV_NORM="${ADV_NORM:-sum}" SEED="$SEED" exec ./scripts/train_highway.sh "${START[@]}" \
+  --torch_threads "${THREADS:-1}" --ppo.entropy_coef 0.01 --ppo.entropy_anneal_updates 0 --ppo.learning_rate 1e-4 "$@"

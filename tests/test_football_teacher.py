@@ -1,0 +1,156 @@
+"""The scripted single-player footballer (envs.football.teacher): its decisions on crafted states, and its drills."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from envs.football.engine import ACTION_NAMES
+from envs.football.metrics import TeamStats
+from envs.football.team_view import team_view
+from envs.football.teacher import PlayerSettings, StylePlayer, direction_action
+from envs.styles import GRF_SINGLE_PLAYER
+from tests.football_raw import raw_observation
+
+SPRINT_BIT, DRIBBLE_BIT = 8, 9
+
+
+class _Pitch:
+    """What the teacher reads of an env (its team's view, the style spec, the style), from a crafted observation."""
+
+    spec = GRF_SINGLE_PLAYER
+
+    def __init__(self, raw: dict, style: dict[str, float]) -> None:
+        self._view = team_view(raw, 0)
+        self._style = GRF_SINGLE_PLAYER.to_vector(style, fill_neutral=True)
+
+    def team_view(self, team: str):
+        assert team == "team_0"
+        return self._view
+
+    def style(self, agent: str) -> np.ndarray:
+        assert agent == "team_0_player_0"
+        return self._style
+
+    def team_stats(self, team: str) -> TeamStats:
+        return TeamStats()
+
+
+def _act(style, me=(0.0, 0.0), opponent=(0.5, 0.3), ball=None, owns=True, sticky=None, player=None) -> str:
+    """The teacher's action name with our outfield player at ``me`` (holding the ball when ``owns``)."""
+    raw = raw_observation(
+        left=[(-1.0, 0.0), me], right=[(1.0, 0.0), opponent],
+        ball=(*(ball or me), 0.1), owned_team=0 if owns else -1, owned_player=1 if owns else -1,
+        left_sticky=[sticky or [0] * 10])
+    return ACTION_NAMES[(player or StylePlayer()).act(_Pitch(raw, style))]
+
+
+def _sticky(*bits: int) -> list[int]:
+    row = [0] * 10
+    for bit in bits:
+        row[bit] = 1
+    return row
+
+
+@pytest.mark.parametrize("dx, dy, name", [(1, 0, "right"), (-1, 0, "left"), (0, -1, "top"), (0, 1, "bottom"),
+                                          (1, 1, "bottom_right"), (-1, -1, "top_left")])
+def test_direction_actions_follow_the_team_frame(dx, dy, name):
+    # +x attacks, +y is gfootball's "bottom" of the screen.
+    assert ACTION_NAMES[direction_action(dx, dy)] == name
+
+
+RIGHT_BIT = 4  # sticky bits 0-7 are the direction actions 1-8
+
+
+def test_a_carrier_asked_for_a_goal_area_shot_heads_for_goal_and_shoots_only_inside_the_goal_area():
+    style = {"shot_goal_area": 1}
+    assert _act(style, me=(0.5, 0.0), opponent=(-0.5, 0.3)) == "right"
+    assert _act(style, me=(0.8, 0.0), opponent=(-0.5, 0.3)) == "right"  # in the box, not yet the goal area
+    # Inside: it faces the goal first, then presses shot.
+    assert _act(style, me=(0.93, 0.0), opponent=(-0.5, 0.3)) == "right"
+    assert _act(style, me=(0.93, 0.0), opponent=(-0.5, 0.3), sticky=_sticky(RIGHT_BIT)) == "shot"
+
+
+def test_a_penalty_area_shot_is_taken_in_the_box_before_the_goal_area():
+    style = {"shot_penalty_area": 1}
+    assert _act(style, me=(0.5, 0.0), opponent=(-0.5, 0.3)) == "right"
+    assert _act(style, me=(0.75, 0.0), opponent=(-0.5, 0.3), sticky=_sticky(RIGHT_BIT)) == "shot"
+    assert _act(style, me=(0.93, 0.0), opponent=(-0.5, 0.3), sticky=_sticky(RIGHT_BIT)) != "shot"
+
+
+def test_after_pressing_shot_the_button_is_released_while_the_kick_plays_out():
+    raw = raw_observation(left=[(-1.0, 0.0), (0.75, 0.0)], right=[(1.0, 0.0), (-0.5, 0.3)], ball=(0.75, 0.0, 0.1),
+                          owned_team=0, owned_player=1, left_sticky=[_sticky(RIGHT_BIT)])
+    player, pitch = StylePlayer(), _Pitch(raw, {"shot_penalty_area": 1})
+    names = [ACTION_NAMES[player.act(pitch)] for _ in range(1 + player.settings.shot_release_steps)]
+    assert names == ["shot"] + ["right"] * player.settings.shot_release_steps
+    assert ACTION_NAMES[player.act(pitch)] == "shot"  # still holding the ball in the zone: again
+
+
+def test_the_carrier_keeps_clear_of_where_a_defender_can_get_to():
+    # Heading for the goal area from (0.3, 0): with nobody near, straight on; with a defender standing
+    # where straight on leads, round it, on the side away from it.
+    assert _act({"shot_goal_area": 1}, me=(0.3, 0.0), opponent=(-0.5, 0.3)) == "right"
+    blocked = StylePlayer(PlayerSettings(clearance_weight=3.0))
+    assert _act({"shot_goal_area": 1}, me=(0.3, 0.0), opponent=(0.36, 0.01), player=blocked) in ("top", "top_right")
+    assert _act({"shot_goal_area": 1}, me=(0.3, 0.0), opponent=(0.36, -0.01), player=blocked) in ("bottom", "bottom_right")
+
+
+def test_the_move_type_is_set_before_moving_with_the_ball():
+    style = {"area_x_back": 1, "move_dribble": 1}
+    assert _act(style) == "dribble"
+    assert _act(style, sticky=_sticky(DRIBBLE_BIT)) == "left"  # dribbling: towards the back third
+    assert _act({"move_run": 1}, sticky=_sticky(DRIBBLE_BIT)) == "release_dribble"
+    assert _act({"move_run": 1}, sticky=_sticky(SPRINT_BIT)) == "release_sprint"  # a carrier never sprints
+
+
+def test_an_area_is_reached_with_the_ball_and_kept():
+    run = {"move_run": 1}
+    assert _act({**run, "area_y_left": 1}, me=(0.0, 0.1)) == "top"
+    assert _act({**run, "area_x_front": 1, "area_y_right": 1}, me=(0.3, 0.0)) == "bottom_right"
+    # In the middle of the asked area the carrier keeps moving, and stays near it.
+    name = _act({**run, "area_x_front": 1}, me=(0.7, 0.0))
+    assert name not in ("idle", "shot") and "pass" not in name
+
+
+def test_an_area_without_a_move_type_is_reached_without_the_ball():
+    # Nothing asks for the ball: the player sprints to the area's middle and stands there.
+    style = {"area_x_back": 1, "area_y_left": 1}
+    assert _act(style, me=(-0.3, 0.0), ball=(0.3, 0.0), owns=False) == "sprint"
+    assert _act(style, me=(-0.3, 0.0), ball=(0.3, 0.0), owns=False, sticky=_sticky(SPRINT_BIT)) == "top_left"
+    assert _act(style, me=(-0.66, -0.27), owns=False, sticky=_sticky(SPRINT_BIT)) == "release_sprint"
+    assert _act(style, me=(-0.66, -0.27), owns=False, sticky=_sticky(2)) == "release_direction"
+    assert _act(style, me=(-0.66, -0.27), owns=False) == "idle"
+
+
+def test_without_the_ball_the_player_sprints_to_it_and_stops_sprinting_near_it():
+    wants_ball = {"move_run": 1}
+    assert _act(wants_ball, me=(0.0, 0.0), ball=(0.3, 0.0), owns=False) == "sprint"
+    assert _act(wants_ball, me=(0.0, 0.0), ball=(0.3, 0.0), owns=False, sticky=_sticky(SPRINT_BIT)) == "right"
+    assert _act(wants_ball, me=(0.0, 0.0), ball=(0.02, 0.0), owns=False, sticky=_sticky(SPRINT_BIT)) == "release_sprint"
+
+
+def test_in_the_real_drill_the_player_takes_only_legal_actions_and_keeps_to_the_asked_area():
+    """Two single-player drills on the real engine: an area asked without a move type is reached and kept
+    (Table 10's mean position), and every action the teacher takes is legal under the env's mask."""
+    from envs.football.success import meets
+    from marl.adapters import make_adapter
+
+    adapter = make_adapter("grf-single-player", 1)
+    style = GRF_SINGLE_PLAYER.to_vector({"area_x_back": 1, "area_y_left": 1}, fill_neutral=True)
+    player = StylePlayer()
+    try:
+        for seed in (5, 6):
+            arrays = adapter.reset(seed, "agents", {"team_0": style})
+            player.reset()
+            while True:
+                action = player.act(adapter.env)
+                assert arrays.mask[0][action], ACTION_NAMES[action]
+                result = adapter.step(np.array([action]))
+                arrays = result.arrays
+                if result.done:
+                    break
+            stats = adapter.env.team_stats("team_0")
+            assert meets("area_x_back", stats) and meets("area_y_left", stats), (stats.mean_x, stats.mean_y)
+    finally:
+        adapter.close()
