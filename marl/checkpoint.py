@@ -98,7 +98,9 @@ def warm_start(net: StyleActorCritic, source: str | Path, scenario: str) -> dict
                               f"{scenario}, this install has version {get_spec(scenario).version}")
     wanted = {"obs_dim": net.obs_dim, "style_dim": net.style_dim, "n_actions": net.n_actions, "n_ids": net.n_ids,
               "network": vars(net.config)}
-    differ = [f"{name} {meta[name]!r} (this run: {value!r})" for name, value in wanted.items() if meta[name] != value]
+    # A policy saved before a network setting existed was built with its default.
+    saved = {**meta, "network": {**vars(type(net.config)()), **meta["network"]}}
+    differ = [f"{name} {saved[name]!r} (this run: {value!r})" for name, value in wanted.items() if saved[name] != value]
     if (meta["value_terms"] is None) != (net.value_terms is None):
         differ.append("a per-term critic on one side and a scalar one on the other")
     if differ:

@@ -4,7 +4,9 @@ PPO alone has not taught the highway policy to overtake, which Speed = 1 needs
 among highway-v0's traffic (docs/training.md). A scripted driver that follows
 every style by rule (:class:`envs.highway.driver.StyleDriver`) can: this module
 copies it into the policy network, and ``lcmsp train --init_from`` then trains
-that network on the style rewards as usual.
+that network on the style rewards as usual. The single-player football drill
+has one too (:class:`envs.football.teacher.StylePlayer`), which navigates as the
+asked area and move type say.
 
 DAgger (Ross, Gordon and Bagnell, AISTATS 2011): round 0 lets the teacher
 drive; in round ``i`` each step's action is the teacher's with probability
@@ -37,7 +39,7 @@ import torch
 from envs.scenarios import get_scenario
 from envs.styles import StyleGenerator
 from marl.adapters import make_adapter
-from marl.checkpoint import POLICY, network_meta, save_policy
+from marl.checkpoint import POLICY, network_meta, save_policy, warm_start
 from marl.config import TrainConfig
 from marl.networks import StyleActorCritic
 
@@ -115,6 +117,9 @@ class Imitation:
         torch.manual_seed(config.seed)
         self.net = StyleActorCritic(a.obs_dim, a.style_dim, a.n_actions, a.n_ids, a.state_dim, config.network,
                                     a.term_names if config.critic.per_term else None)
+        if config.init_from:
+            # From a trained policy (lcmsp train's or an earlier imitation's): DAgger then corrects its choices.
+            warm_start(self.net, config.init_from, config.scenario)
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=self.imitation.learning_rate)
         self.rng = np.random.default_rng(config.seed)
         self.generator = torch.Generator().manual_seed(config.seed)
@@ -199,7 +204,6 @@ class Imitation:
         self.run_dir.mkdir(parents=True, exist_ok=True)
         (self.run_dir / "config.json").write_text(json.dumps(
             {**self.config.to_dict(), "imitation": asdict(self.imitation)}, indent=2))
-        scenario = get_scenario(self.config.scenario)
         for round_index in range(self.imitation.rounds):
             started = time.perf_counter()
             share = 1.0 if round_index == 0 else self.imitation.beta ** round_index
@@ -207,14 +211,14 @@ class Imitation:
                                                  .generate_state(1)[0]))
                         for e in range(self.imitation.episodes)]
             trained = self._train()
-            crashed = [bool(e["record"].get("crashed", False)) for e in episodes]
+            records = [e["record"] for e in episodes]
             line = {"round": round_index, "teacher_share": share, "episodes": len(episodes),
                     "steps": int(sum(e["steps"] for e in episodes)),
                     "policy_agrees": float(np.mean([e["agree"] for e in episodes])),
                     "mean_return": float(np.mean([e["return"] for e in episodes])),
-                    "crashed": float(np.mean(crashed)) if scenario.name == "highway" else None,
-                    "goals": (float(np.mean([e["record"].get("goals_for", 0) for e in episodes]))
-                              if scenario.name != "highway" else None),
+                    # What the scenario's episode record holds: highway's crashes, football's goals.
+                    "crashed": float(np.mean([r["crashed"] for r in records])) if "crashed" in records[0] else None,
+                    "goals": float(np.mean([r["goals_for"] for r in records])) if "goals_for" in records[0] else None,
                     "seconds": time.perf_counter() - started, **trained}
             self.history.append(line)
             with open(self.run_dir / LOG, "a") as file:

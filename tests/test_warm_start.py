@@ -63,6 +63,21 @@ def test_a_source_of_another_shape_or_scenario_is_refused_with_what_differs(tmp_
         warm_start(_net(("speed",), seed=0), tmp_path / "missing", "highway")
 
 
+def test_a_policy_saved_before_a_network_setting_existed_counts_as_its_default(tmp_path):
+    # The shipped single-player policy's meta names no value_norm: it was built without PopArt.
+    plain = NetworkConfig(hidden=8, style_hidden=4)
+    source = _net(("speed",), seed=0, network=plain)
+    meta = network_meta(source, "highway", plain, None, 1)
+    del meta["network"]["value_norm"]
+    save_policy(tmp_path / "policy.pt", source, meta)
+    target = _net(("speed",), seed=1, network=plain)
+    warm_start(target, tmp_path, "highway")
+    assert torch.equal(target.state_dict()["obs_encoder.0.weight"], source.state_dict()["obs_encoder.0.weight"])
+    with pytest.raises(CheckpointError, match="'value_norm': False"):
+        warm_start(_net(("speed",), seed=1, network=NetworkConfig(hidden=8, style_hidden=4, value_norm=True)),
+                   tmp_path, "highway")
+
+
 def test_a_v2_football_run_starts_from_a_v1_run_and_its_resume_keeps_its_own_weights(tmp_path, capsys):
     from envs.football.rewards_v1 import TERMS_SINGLE_PLAYER_V1
     from envs.football.rewards_v2 import TERMS_SINGLE_PLAYER_V2
