@@ -100,11 +100,6 @@ def direction_action(dx: float, dy: float) -> int:
     return _DIRECTIONS[sector]
 
 
-def _rotate(dx: float, dy: float, degrees: float) -> tuple[float, float]:
-    a = math.radians(degrees)
-    return dx * math.cos(a) - dy * math.sin(a), dx * math.sin(a) + dy * math.cos(a)
-
-
 class StylePlayer:
     """The single-player teacher; see the module docstring. ``act(env)`` reads the env, ``reset()`` starts an episode."""
 
@@ -112,12 +107,10 @@ class StylePlayer:
 
     def __init__(self, settings: PlayerSettings | None = None) -> None:
         self.settings = settings or PlayerSettings()
-        self._orbit = 0.0
         self._aim_index: int | None = None
         self._after_shot = 0
 
     def reset(self) -> None:
-        self._orbit = 0.0
         self._aim_index = None
         self._after_shot = 0
 
@@ -219,11 +212,13 @@ class StylePlayer:
                 return SHOT
             return self._towards(view, x, y, tx - x, ty - y)
         dx, dy = tx - x, ty - y
-        if math.hypot(dx, dy) < s.hold_radius:
-            # Circle the middle of the area, away from the defender, so the carrier keeps moving with the ball.
-            self._orbit = (self._orbit + 20.0) % 360.0
-            ox, oy = _rotate(s.hold_radius, 0.0, self._orbit)
-            dx, dy = tx + ox - x, ty + oy - y
+        r = math.hypot(dx, dy)
+        if r < s.hold_radius:
+            # Circle the middle of the area (counter-clockwise seen from above), so the carrier keeps moving
+            # with the ball: along the tangent, pulled back toward the middle. A function of the position
+            # alone, so that a policy which sees the position can copy it.
+            ux, uy = (-dx / r, -dy / r) if r > 1e-6 else (1.0, 0.0)  # from the middle to the carrier
+            dx, dy = -uy * s.hold_radius + dx * 0.5, ux * s.hold_radius + dy * 0.5
         return self._towards(view, x, y, dx, dy)
 
     def _towards(self, view, x: float, y: float, dx: float, dy: float) -> int:
