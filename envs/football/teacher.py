@@ -40,7 +40,7 @@ from envs.football import pitch
 from envs.football.features import STICKY_DRIBBLE, STICKY_SPRINT
 from envs.football.team_view import OWNER_OPP, OWNER_OWN
 
-IDLE, SHOT, SPRINT, RELEASE_DIRECTION, RELEASE_SPRINT, SLIDING, DRIBBLE, RELEASE_DRIBBLE = 0, 12, 13, 14, 15, 16, 17, 18
+IDLE, SHOT, SPRINT, RELEASE_DIRECTION, RELEASE_SPRINT, DRIBBLE, RELEASE_DRIBBLE = 0, 12, 13, 14, 15, 17, 18
 # The eight direction actions by 45-degree sector, counter-clockwise from +x in the team's frame
 # (+y is gfootball's "bottom"): right, bottom_right, bottom, bottom_left, left, top_left, top, top_right.
 _DIRECTIONS = (5, 6, 7, 8, 1, 2, 3, 4)
@@ -88,9 +88,7 @@ class PlayerSettings:
     goal_side: float = 0.03
     """Against an opposing carrier the player runs to this far goal-side of the ball, then into it..."""
     engage_distance: float = 0.05
-    """...or straight into it from nearer than this..."""
-    slide_distance: float = 0.02
-    """...and slides in for the ball from nearer than this (0: never)."""
+    """...or straight into it from nearer than this."""
     """Steps of the ball's motion ahead that the player runs towards."""
 
 
@@ -165,9 +163,6 @@ class StylePlayer:
             if behind < s.goal_side and math.hypot(bx - x, by - y) > s.engage_distance:
                 bx, by = bx + s.goal_side * gx / norm, by + s.goal_side * gy / norm
         dx, dy = bx - x, by - y
-        if (view.owner == OWNER_OPP and view.game_mode == 0 and s.slide_distance > 0
-                and math.hypot(float(view.ball[0]) - x, float(view.ball[1]) - y) < s.slide_distance):
-            return SLIDING
         far = math.hypot(dx, dy) > s.sprint_from
         if far and not sticky[STICKY_SPRINT]:
             return SPRINT
