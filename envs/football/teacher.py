@@ -85,11 +85,11 @@ class PlayerSettings:
     arrive_radius: float = 0.02
     """Without a move or shot style the player sprints to the area's middle and stands within this of it."""
     ball_lead_steps: float = 3.0
+    """Steps of the ball's motion ahead that the player runs towards."""
     goal_side: float = 0.03
     """Against an opposing carrier the player runs to this far goal-side of the ball, then into it..."""
     engage_distance: float = 0.05
     """...or straight into it from nearer than this."""
-    """Steps of the ball's motion ahead that the player runs towards."""
 
 
 def direction_action(dx: float, dy: float) -> int:
@@ -179,7 +179,7 @@ class StylePlayer:
         else:
             tx, ty = self._area_target(style, x, y)
         # The move kind first. A sprint is the third kind, so a carrier sprints only within the share that
-        # Move Type leaves to other kinds, and only for the last burst into a shot zone.
+        # Move Type leaves to other kinds.
         total, sprints = sum(moves.values()), moves.get("sprint", 0)
         # Hysteresis: a burst starts with room for a few sprinting steps and goes on while within the share.
         room = (sprints + 4 <= s.sprint_share * (total + 4)) if not sticky[STICKY_SPRINT] else (
