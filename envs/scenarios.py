@@ -423,7 +423,8 @@ SINGLE_PLAYER_SCENARIO = register_scenario(Scenario(
     # Move type, a wing, the centre and both ends of the pitch: the shipped v1 policy met all four in 2 of 2
     # episodes each (docs/results.md, "The demo"); the v0 policy it replaced never dropped back.
     demo=DemoSetup(("normal-031", "normal-016", "normal-028", "normal-034"), ("goals", "shots", "mean_x", "mean_y")),
-    max_steps=400,    teacher="envs.football.teacher:StylePlayer",
+    max_steps=400,
+    teacher="envs.football.teacher:StylePlayer",
 ))
 
 TWO_PLAYER_SCENARIO = register_scenario(Scenario(

@@ -357,7 +357,7 @@ class FootballStyleEnv(ParallelEnv):
         """The global state from ``team``'s side of the pitch."""
         if team not in ("team_0", "team_1"):
             raise ValueError(f"unknown team {team!r}; give team_0 or team_1")
-        return self._encoder.state(self._views[self._team_side[int(team[-1])]])
+        return self._encoder.state(self.team_view(team))
 
     def team_view(self, team: str):
         """The latest observation from ``team``'s side (a :class:`~envs.football.team_view.TeamView`), for scripted players."""

@@ -37,10 +37,11 @@ from typing import Any
 import numpy as np
 
 from envs.football import pitch
-from envs.football.features import STICKY_DRIBBLE, STICKY_SPRINT
+from envs.football.features import (A_DRIBBLE, A_RELEASE_DIRECTION, A_RELEASE_DRIBBLE, A_RELEASE_SPRINT, A_SHOT,
+                                     A_SPRINT, STICKY_DRIBBLE, STICKY_SPRINT)
 from envs.football.team_view import OWNER_OPP, OWNER_OWN
 
-IDLE, SHOT, SPRINT, RELEASE_DIRECTION, RELEASE_SPRINT, DRIBBLE, RELEASE_DRIBBLE = 0, 12, 13, 14, 15, 17, 18
+IDLE = 0
 # The eight direction actions by 45-degree sector, counter-clockwise from +x in the team's frame
 # (+y is gfootball's "bottom"): right, bottom_right, bottom, bottom_left, left, top_left, top, top_right.
 _DIRECTIONS = (5, 6, 7, 8, 1, 2, 3, 4)
@@ -146,10 +147,10 @@ class StylePlayer:
         """Sprint to ``target`` and stand there."""
         dx, dy = target[0] - x, target[1] - y
         if math.hypot(dx, dy) > self.settings.arrive_radius:
-            return SPRINT if not sticky[STICKY_SPRINT] else direction_action(dx, dy)
+            return A_SPRINT if not sticky[STICKY_SPRINT] else direction_action(dx, dy)
         if sticky[STICKY_SPRINT]:
-            return RELEASE_SPRINT
-        return RELEASE_DIRECTION if sticky[:8].any() else IDLE
+            return A_RELEASE_SPRINT
+        return A_RELEASE_DIRECTION if sticky[:8].any() else IDLE
 
     def _chase(self, view, x: float, y: float, sticky: np.ndarray) -> int:
         s = self.settings
@@ -165,9 +166,9 @@ class StylePlayer:
         dx, dy = bx - x, by - y
         far = math.hypot(dx, dy) > s.sprint_from
         if far and not sticky[STICKY_SPRINT]:
-            return SPRINT
+            return A_SPRINT
         if not far and sticky[STICKY_SPRINT]:
-            return RELEASE_SPRINT
+            return A_RELEASE_SPRINT
         return direction_action(dx, dy)
 
     def _carry(self, view, style: dict[str, float], x: float, y: float, sticky: np.ndarray,
@@ -188,14 +189,14 @@ class StylePlayer:
         # Into a shot zone, the last stretch; to an area, the long way there.
         burst = room and (distance < s.burst_distance if zone is not None else distance > s.area_burst_distance)
         if sticky[STICKY_SPRINT] and not burst:
-            return RELEASE_SPRINT
+            return A_RELEASE_SPRINT
         if burst and not sticky[STICKY_SPRINT]:
-            return SPRINT
+            return A_SPRINT
         dribble = style.get("move_dribble", 0.0) >= 0.5
         if dribble and not sticky[STICKY_DRIBBLE]:
-            return DRIBBLE
+            return A_DRIBBLE
         if not dribble and sticky[STICKY_DRIBBLE]:
-            return RELEASE_DRIBBLE
+            return A_RELEASE_DRIBBLE
 
         if zone is not None:
             if self._inside(zone, x, y):
@@ -204,7 +205,7 @@ class StylePlayer:
                 if not sticky[at_goal - 1]:  # sticky bits 0-7 are direction actions 1-8
                     return at_goal
                 self._after_shot = s.shot_release_steps
-                return SHOT
+                return A_SHOT
             return self._towards(view, x, y, tx - x, ty - y)
         dx, dy = tx - x, ty - y
         r = math.hypot(dx, dy)
