@@ -188,5 +188,5 @@ class Collector:
 def _batch_of(parts: list[dict]) -> Batch:
     """One batch of the workers' flat arrays (an empty one when no worker answered)."""
     if not parts:
-        return Batch(**{f.name: None if f.name == "state" else torch.zeros(0) for f in fields(Batch)})
+        return Batch(**{f.name: None if f.name in ("state", "teacher_actions") else torch.zeros(0) for f in fields(Batch)})
     return Batch.concat([Batch.from_arrays(part) for part in parts])

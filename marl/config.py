@@ -11,7 +11,7 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
-from envs.scenarios import get_scenario
+from envs.scenarios import get_scenario, scenario_names
 
 
 @dataclass
@@ -40,6 +40,13 @@ class PPOConfig:
     """Weight of the entropy bonus after ``entropy_anneal_updates`` updates (linear in between)."""
     entropy_anneal_updates: int = 0
     """Updates over which the entropy weight goes from entropy_coef to entropy_coef_final (0: constant entropy_coef)."""
+    teacher_coef: float = 0.0
+    """Kickstarting (docs/training.md): weight of the cross-entropy between the policy and the scenario's scripted
+    teacher's action at the states the policy visits, added to the loss (0: off; one-agent scenarios with a teacher)."""
+    teacher_coef_final: float = 0.0
+    """Its weight after ``teacher_anneal_updates`` updates (linear in between)."""
+    teacher_anneal_updates: int = 0
+    """Updates over which the teacher's weight goes from teacher_coef to teacher_coef_final (0: constant teacher_coef)."""
     max_grad_norm: float = 25.0
     """Gradient clipping by global norm."""
     epochs: int = 1
@@ -227,15 +234,29 @@ class TrainConfig:
         if min(shares) < 0.0 or sum(shares) > 1.0:
             raise ValueError(f"styles.eval_share and styles.adaptive_share must be >= 0 with a sum of at most 1, "
                              f"got {shares[0]} and {shares[1]}")
+        if min(self.ppo.teacher_coef, self.ppo.teacher_coef_final) < 0.0:
+            raise ValueError(f"ppo.teacher_coef and ppo.teacher_coef_final must be 0 or more, "
+                             f"got {self.ppo.teacher_coef} and {self.ppo.teacher_coef_final}")
+        if self.uses_teacher and scenario.teacher is None:
+            have = [name for name in scenario_names() if get_scenario(name).teacher is not None]
+            raise ValueError(f"ppo.teacher_coef asks for {self.scenario}'s scripted teacher, and it has none; "
+                             f"scenarios with one: {', '.join(have)}. Leave ppo.teacher_coef at 0")
         scenario.check_version(self.env_version)
+
+    @property
+    def uses_teacher(self) -> bool:
+        """Whether any update of the run weighs the teacher's actions (kickstarting)."""
+        return self.ppo.teacher_coef > 0.0 or (self.ppo.teacher_anneal_updates > 0 and self.ppo.teacher_coef_final > 0.0)
+
+    def teacher_coef_at(self, update: int) -> float:
+        """The teacher's weight at update number ``update`` (0-based), after its linear schedule."""
+        ppo = self.ppo
+        return _linear(ppo.teacher_coef, ppo.teacher_coef_final, ppo.teacher_anneal_updates, update)
 
     def entropy_coef_at(self, update: int) -> float:
         """The entropy weight of update number ``update`` (0-based), after its linear schedule."""
         ppo = self.ppo
-        if ppo.entropy_anneal_updates <= 0:
-            return ppo.entropy_coef
-        progress = min(max(update, 0) / ppo.entropy_anneal_updates, 1.0)
-        return ppo.entropy_coef + progress * (ppo.entropy_coef_final - ppo.entropy_coef)
+        return _linear(ppo.entropy_coef, ppo.entropy_coef_final, ppo.entropy_anneal_updates, update)
 
     @property
     def num_envs(self) -> int:
@@ -255,6 +276,14 @@ class TrainConfig:
                 values["builtin_difficulties"] = tuple(values["builtin_difficulties"])
             data[name] = section(**values)
         return cls(**data)
+
+
+def _linear(start: float, final: float, updates: int, update: int) -> float:
+    """``start`` moved linearly to ``final`` over ``updates`` updates, then ``final`` (``updates`` <= 0: ``start``)."""
+    if updates <= 0:
+        return start
+    progress = min(max(update, 0) / updates, 1.0)
+    return start + progress * (final - start)
 
 
 def field_types(config: TrainConfig) -> dict[str, type]:

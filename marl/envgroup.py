@@ -58,8 +58,10 @@ class ChunkPart:
 class EnvGroup:
     """The envs of one worker, the networks that act in them, and the commands they answer.
 
-    ``env_kwargs`` go to the envs, except three that are the worker's:
+    ``env_kwargs`` go to the envs, except four that are the worker's:
     ``env_version`` (which version of the scenario's env to build),
+    ``teacher`` (true: label every step with the scenario's scripted teacher's
+    action, for kickstarting; one-agent scenarios),
     ``style_eval_share`` (the share of new episodes whose style the worker draws
     evaluation-like, :meth:`envs.styles.StyleGenerator.sample_eval_like`) and
     ``style_adaptive_share`` (the share drawn by the learner's lag weights,
@@ -71,10 +73,18 @@ class EnvGroup:
         env_kwargs = dict(env_kwargs)
         self.eval_share = float(env_kwargs.pop("style_eval_share", 0.0))
         self.adaptive_share = float(env_kwargs.pop("style_adaptive_share", 0.0))
+        with_teacher = bool(env_kwargs.pop("teacher", False))
         self._style_weights: dict[str, float] | None = None
         self.adapters = [make_adapter(scenario, **env_kwargs) for _ in range(n_envs)]
         self.run_seed, self.env_offset = run_seed, env_offset
         probe = self.adapters[0]
+        self.teachers: list | None = None
+        if with_teacher:
+            from marl.imitation import load_teacher
+
+            if probe.n_slots != 1:
+                raise ValueError(f"{scenario} has {probe.n_slots} agents; a scripted teacher plays one-agent scenarios")
+            self.teachers = [load_teacher(scenario) for _ in range(n_envs)]
         self.term_names = tuple(probe.term_names)
         self.n_slots, self.slot_ids, self.slot_team = probe.n_slots, probe.slot_ids, probe.slot_team
         self._net: StyleActorCritic | None = None
@@ -103,7 +113,10 @@ class EnvGroup:
                 styles = {team: generator.sample_eval_like() for team in adapter.teams}
             elif draw < self.eval_share + self.adaptive_share and self._style_weights:
                 styles = {team: lagging_style(adapter.spec, generator, self._style_weights) for team in adapter.teams}
-        return adapter.reset(seed, _mode_of(self.opponents[env]), styles)
+        arrays = adapter.reset(seed, _mode_of(self.opponents[env]), styles)
+        if self.teachers is not None:
+            self.teachers[env].reset()
+        return arrays
 
     def start(self, boundary: int, restarts: int, opponents: list[str], pending: list[str]) -> None:
         """Fresh episodes in every env."""
@@ -178,6 +191,7 @@ class EnvGroup:
         mask = np.zeros(shape + first.mask.shape[1:], dtype=bool)
         state = None if first.state is None else np.zeros(shape + first.state.shape[1:], dtype=np.float32)
         actions = np.zeros(shape, dtype=np.int64)
+        teacher_actions = None if self.teachers is None else np.zeros(shape, dtype=np.int64)
         log_probs = np.zeros(shape, dtype=np.float32)
         values = np.zeros(shape + (K,), dtype=np.float32)
         rewards = np.zeros(shape + (K,), dtype=np.float32)
@@ -194,6 +208,8 @@ class EnvGroup:
                 learn[t] = current["live"] & (owner == "")
                 actions[t] = self._act(current, owner, ids, generator, (log_probs[t], values[t]))
                 for env, adapter in enumerate(self.adapters):
+                    if teacher_actions is not None:  # before the step: the teacher reads the state the policy saw
+                        teacher_actions[t, env, 0] = int(self.teachers[env].act(adapter.env))
                     result = adapter.step(actions[t, env])
                     rewards[t, env] = result.term_rewards if per_term else result.rewards[:, None]
                     dones[t, env] = result.done
@@ -230,7 +246,8 @@ class EnvGroup:
         arrays = {"obs": flat(obs), "style": flat(style), "mask": flat(mask), "agent_ids": flat(np.broadcast_to(ids, shape)),
                   "actions": flat(actions), "old_log_probs": flat(log_probs), "old_values": flat(values),
                   "advantages": advantages.reshape(-1, K)[keep], "returns": returns.reshape(-1, K)[keep],
-                  "state": None if state is None else flat(state)}
+                  "state": None if state is None else flat(state),
+                  "teacher_actions": None if teacher_actions is None else flat(teacher_actions)}
         return ChunkPart(arrays, episodes, list(self.opponents), list(self.pending), time.perf_counter() - started)
 
     def close(self) -> None:

@@ -10,7 +10,9 @@ Policy loss, with ratio ``r = pi / pi_old`` and ``r_c = clip(r, 1 - eps, 1 + eps
                     max(L_clip, c A)       if A <  0 )     # dual clip, c = 3
 
 Value loss ``mean((V - G)^2)`` with ``G = V_old + A`` (Eq. 5); the total adds
-``value_coef`` times it and subtracts ``entropy_coef`` times the entropy.
+``value_coef`` times it and subtracts ``entropy_coef`` times the entropy. With a
+scripted teacher's actions in the batch (kickstarting, Schmitt et al. 2018), it
+adds ``teacher_coef`` times the cross-entropy ``-mean(log pi(a_teacher | s))``.
 
 A per-term critic predicts one value per named reward term. GAE then runs per
 term (each term is a reward stream of its own), the policy's advantage is the
@@ -76,6 +78,8 @@ class Batch:
     returns: torch.Tensor
     """(B, n_values), like ``old_values``."""
     state: torch.Tensor | None = None
+    teacher_actions: torch.Tensor | None = None
+    """The scripted teacher's action at each transition's state (kickstarting), else None."""
 
     def __len__(self) -> int:
         return int(self.actions.shape[0])
@@ -87,7 +91,7 @@ class Batch:
     @staticmethod
     def from_arrays(arrays: Mapping[str, Any]) -> "Batch":
         """A batch of numpy arrays (a worker's chunk), one per field; ``state`` may be None."""
-        return Batch(**{f.name: (None if arrays[f.name] is None else torch.as_tensor(arrays[f.name]))
+        return Batch(**{f.name: (None if arrays.get(f.name) is None else torch.as_tensor(arrays[f.name]))
                         for f in fields(Batch)})
 
     @staticmethod
@@ -106,6 +110,10 @@ class LossStats:
     approx_kl: float
     clip_fraction: float
     dual_clip_fraction: float
+    teacher_loss: float = 0.0
+    """Kickstarting: the cross-entropy of the policy on the teacher's actions (0 without a teacher)."""
+    teacher_agreement: float = 0.0
+    """Kickstarting: the share of states where the policy's most likely action is the teacher's."""
 
 
 def dual_clip_objective(ratio: torch.Tensor, advantages: torch.Tensor, clip: float, dual_clip: float) -> torch.Tensor:
@@ -181,12 +189,22 @@ def ppo_loss(net: StyleActorCritic, batch: Batch, config: PPOConfig, advantage_n
     probs = torch.softmax(logits, -1)
     entropy = -(probs * log_probs_all).sum(-1).mean()
     loss = policy_loss + config.value_coef * value_loss - config.entropy_coef * entropy
+    teacher_loss = teacher_agreement = torch.zeros(())
+    if batch.teacher_actions is not None:
+        taught = batch.teacher_actions.long()[:, None]
+        allowed = batch.mask.bool().gather(-1, taught).squeeze(-1).float()  # a masked action teaches nothing
+        taught_log_probs = log_probs_all.gather(-1, taught).squeeze(-1)
+        teacher_loss = -(taught_log_probs * allowed).sum() / allowed.sum().clamp_min(1.0)
+        if config.teacher_coef > 0.0:
+            loss = loss + config.teacher_coef * teacher_loss
+        teacher_agreement = (logits.argmax(-1, keepdim=True) == taught).float().mean()
     with torch.no_grad():
         stats = LossStats(
             loss=float(loss), policy_loss=float(policy_loss), value_loss=float(value_loss), entropy=float(entropy),
             approx_kl=float(((ratio - 1) - torch.log(ratio)).mean()),
             clip_fraction=float(((ratio - 1).abs() > config.clip).float().mean()),
             dual_clip_fraction=float((negative & (ratio * advantages < config.dual_clip * advantages)).float().mean()),
+            teacher_loss=float(teacher_loss), teacher_agreement=float(teacher_agreement),
         )
     return loss, stats
 

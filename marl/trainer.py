@@ -134,6 +134,8 @@ class Trainer:
         if config.styles.attack_start_share > 0.0:
             worker_kwargs["attack_start_share"] = config.styles.attack_start_share
         worker_kwargs.update(config.road_kwargs())
+        if config.uses_teacher:
+            worker_kwargs["teacher"] = True
         self.lags = None
         if config.styles.adaptive_share > 0.0:
             worker_kwargs["style_adaptive_share"] = config.styles.adaptive_share
@@ -266,7 +268,8 @@ class Trainer:
             self.net.update_value_norm(batch.returns)
         self.net.train()
         learn_start = time.perf_counter()
-        ppo = dataclasses.replace(config.ppo, entropy_coef=config.entropy_coef_at(self.update))
+        ppo = dataclasses.replace(config.ppo, entropy_coef=config.entropy_coef_at(self.update),
+                                  teacher_coef=config.teacher_coef_at(self.update))
         loss = ppo_update(self.net, self.optimizer, batch, ppo, self.generator, config.critic.advantage_norm,
                           config.critic.advantage_power)
         self.update += 1

@@ -6,7 +6,10 @@
 # resumes from RUN_DIR's checkpoint. The fine-tune keeps the copy's driving close at first: learning rate 1e-4,
 # entropy 0.01 from the start (no anneal from 0.03, which would scatter the copied choices), advantages
 # summed (ADV_NORM=sum), PopArt value normalisation (the critic learnt the returns' scale in the imitation).
-# Usage: [RUN_DIR=runs/highway-imitate-ppo] [IMITATE_DIR=runs/highway-imitate] [UPDATES=N] [THREADS=1]
+# TEACHER=w keeps the driver in the loss during the fine-tune (kickstarting, docs/training.md): the cross-entropy
+# on the driver's action at every state the policy visits, weighted w at first and TEACHER_FINAL (default w / 5)
+# after TEACHER_UPDATES updates (default 100); TEACHER=0 (the default) fine-tunes on the rewards alone.
+# Usage: [RUN_DIR=runs/highway-imitate-ppo] [IMITATE_DIR=runs/highway-imitate] [UPDATES=N] [THREADS=1] [TEACHER=w]
 #        ./scripts/train_highway_imitation.sh [overrides for lcmsp train]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -18,7 +21,12 @@ if [ ! -f "$IMITATE_DIR/policy.pt" ]; then
     --styles.eval_share 0.5 --ppo.gamma 0.99 --seed "$SEED" --torch_threads "${THREADS:-1}" \
     --run-dir "$IMITATE_DIR" --rounds "${ROUNDS:-6}" --episodes "${EPISODES:-40}"
 fi
+TEACHER="${TEACHER:-0}"
+TEACHER_FINAL="${TEACHER_FINAL:-$(python3 -c "print($TEACHER / 5)")}"
+KICKSTART=(--ppo.teacher_coef "$TEACHER" --ppo.teacher_coef_final "$TEACHER_FINAL"
+           --ppo.teacher_anneal_updates "${TEACHER_UPDATES:-100}")
+if [ "$TEACHER" = 0 ]; then KICKSTART=(); fi
 if [ -f "$RUN_DIR/checkpoint.pt" ]; then START=(--resume); else START=(--init_from "$IMITATE_DIR"); fi
 RUN_DIR="$RUN_DIR" ENV_VERSION=2 VALUE_NORM=true WORKERS="${WORKERS:-1}" ENVS="${ENVS:-4}" UPDATES="${UPDATES:-1000}" \
   ADV_NORM="${ADV_NORM:-sum}" SEED="$SEED" exec ./scripts/train_highway.sh "${START[@]}" \
-  --torch_threads "${THREADS:-1}" --ppo.entropy_coef 0.01 --ppo.entropy_anneal_updates 0 --ppo.learning_rate 1e-4 "$@"
+  --torch_threads "${THREADS:-1}" --ppo.entropy_coef 0.01 --ppo.entropy_anneal_updates 0 --ppo.learning_rate 1e-4 "${KICKSTART[@]}" "$@"
