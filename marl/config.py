@@ -47,6 +47,9 @@ class PPOConfig:
     """Its weight after ``teacher_anneal_updates`` updates (linear in between)."""
     teacher_anneal_updates: int = 0
     """Updates over which the teacher's weight goes from teacher_coef to teacher_coef_final (0: constant teacher_coef)."""
+    teacher_balance: float = 0.0
+    """Each teacher action's states weighted by its share of the batch's labels to the power -teacher_balance:
+    0 the plain cross-entropy, 1 every action the teacher took counts alike (its rare brakes and escapes too)."""
     max_grad_norm: float = 25.0
     """Gradient clipping by global norm."""
     epochs: int = 1
@@ -237,6 +240,8 @@ class TrainConfig:
         if min(self.ppo.teacher_coef, self.ppo.teacher_coef_final) < 0.0:
             raise ValueError(f"ppo.teacher_coef and ppo.teacher_coef_final must be 0 or more, "
                              f"got {self.ppo.teacher_coef} and {self.ppo.teacher_coef_final}")
+        if not 0.0 <= self.ppo.teacher_balance <= 1.0:
+            raise ValueError(f"ppo.teacher_balance must lie in [0, 1], got {self.ppo.teacher_balance}")
         if self.uses_teacher and scenario.teacher is None:
             have = [name for name in scenario_names() if get_scenario(name).teacher is not None]
             raise ValueError(f"ppo.teacher_coef asks for {self.scenario}'s scripted teacher, and it has none; "

@@ -12,7 +12,9 @@ Policy loss, with ratio ``r = pi / pi_old`` and ``r_c = clip(r, 1 - eps, 1 + eps
 Value loss ``mean((V - G)^2)`` with ``G = V_old + A`` (Eq. 5); the total adds
 ``value_coef`` times it and subtracts ``entropy_coef`` times the entropy. With a
 scripted teacher's actions in the batch (kickstarting, Schmitt et al. 2018), it
-adds ``teacher_coef`` times the cross-entropy ``-mean(log pi(a_teacher | s))``.
+adds ``teacher_coef`` times the cross-entropy ``-mean(log pi(a_teacher | s))``,
+optionally weighting each teacher action by its batch share to the power
+``-teacher_balance`` (the rare brakes and escapes of a driver count more).
 
 A per-term critic predicts one value per named reward term. GAE then runs per
 term (each term is a reward stream of its own), the policy's advantage is the
@@ -171,9 +173,23 @@ def advantage_shares(advantages: torch.Tensor, advantage_norm: str = "sum", powe
     return (parts * (total - total.mean())[:, None]).mean(0) / (total.var(unbiased=False) + 1e-12)
 
 
+def teacher_label_weights(batch: Batch, n_actions: int, balance: float) -> torch.Tensor | None:
+    """Per-action weights (n_actions,) of the teacher's cross-entropy: each action's share of the batch's allowed
+    labels to the power ``-balance`` (None when the batch has no teacher labels or ``balance`` is 0)."""
+    if batch.teacher_actions is None or balance <= 0.0 or len(batch) == 0:
+        return None
+    taught = batch.teacher_actions.long()
+    allowed = batch.mask.bool().gather(-1, taught[:, None]).squeeze(-1)
+    counts = torch.bincount(taught[allowed], minlength=n_actions).float()
+    share = counts / counts.sum().clamp_min(1.0)
+    return torch.where(counts > 0, share.clamp_min(1e-12) ** -balance, torch.zeros_like(share))
+
+
 def ppo_loss(net: StyleActorCritic, batch: Batch, config: PPOConfig, advantage_norm: str = "sum",
-             term_spread: torch.Tensor | None = None, power: float = 0.5) -> tuple[torch.Tensor, LossStats]:
-    """The dual-clip PPO loss of one (mini)batch (``term_spread`` and ``power``: :func:`policy_advantages`)."""
+             term_spread: torch.Tensor | None = None, power: float = 0.5,
+             label_weights: torch.Tensor | None = None) -> tuple[torch.Tensor, LossStats]:
+    """The dual-clip PPO loss of one (mini)batch (``term_spread`` and ``power``: :func:`policy_advantages`;
+    ``label_weights``: :func:`teacher_label_weights`, None for the plain cross-entropy)."""
     logits, values = net(batch.obs, batch.style, batch.mask, batch.agent_ids, batch.state)
     log_probs_all = torch.log_softmax(logits, -1)
     log_probs = log_probs_all.gather(-1, batch.actions.long()[:, None]).squeeze(-1)
@@ -192,9 +208,11 @@ def ppo_loss(net: StyleActorCritic, batch: Batch, config: PPOConfig, advantage_n
     teacher_loss = teacher_agreement = torch.zeros(())
     if batch.teacher_actions is not None:
         taught = batch.teacher_actions.long()[:, None]
-        allowed = batch.mask.bool().gather(-1, taught).squeeze(-1).float()  # a masked action teaches nothing
+        weight = batch.mask.bool().gather(-1, taught).squeeze(-1).float()  # a masked action teaches nothing
+        if label_weights is not None:
+            weight = weight * label_weights[taught.squeeze(-1)]
         taught_log_probs = log_probs_all.gather(-1, taught).squeeze(-1)
-        teacher_loss = -(taught_log_probs * allowed).sum() / allowed.sum().clamp_min(1.0)
+        teacher_loss = -(taught_log_probs * weight).sum() / weight.sum().clamp_min(1e-8)
         if config.teacher_coef > 0.0:
             loss = loss + config.teacher_coef * teacher_loss
         teacher_agreement = (logits.argmax(-1, keepdim=True) == taught).float().mean()
@@ -216,13 +234,14 @@ def ppo_update(net: StyleActorCritic, optimizer: torch.optim.Optimizer, batch: B
     term_spread = None
     if advantage_norm == "power" and size > 1:
         term_spread = _columns(batch.advantages).std(0)
+    label_weights = teacher_label_weights(batch, net.n_actions, config.teacher_balance)
     minibatch = max(1, size // config.num_minibatches)
     collected: list[LossStats] = []
     for _ in range(config.epochs):
         order = torch.randperm(size, generator=generator)
         for start in range(0, size - minibatch + 1, minibatch):
             loss, stats = ppo_loss(net, batch.select(order[start:start + minibatch]), config, advantage_norm,
-                                   term_spread, power)
+                                   term_spread, power, label_weights)
             optimizer.zero_grad()
             loss.backward()
             torch.nn.utils.clip_grad_norm_(net.parameters(), config.max_grad_norm)

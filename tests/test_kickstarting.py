@@ -15,7 +15,7 @@ from marl.checkpoint import network_meta
 from marl.config import NetworkConfig, PPOConfig, TrainConfig
 from marl.envgroup import SELF, EnvGroup, episode_seed
 from marl.networks import StyleActorCritic
-from marl.ppo import Batch, make_optimizer, ppo_loss, ppo_update
+from marl.ppo import Batch, make_optimizer, ppo_loss, ppo_update, teacher_label_weights
 from marl.trainer import Trainer
 
 
@@ -54,6 +54,22 @@ def test_the_teacher_term_is_the_cross_entropy_on_its_actions_and_skips_a_masked
     assert stats.teacher_agreement == pytest.approx(np.mean([g == a for g, a in zip(greedy, [0, 2, 1, 2])]))
 
 
+def test_balance_weighs_each_teacher_action_by_its_share_to_a_negative_power():
+    net = _net()
+    batch = _batch(net, [0, 0, 0, 1])
+    with torch.no_grad():
+        logits, _ = net(batch.obs, batch.style, batch.mask, batch.agent_ids)
+    nll = [-(row[a] - math.log(sum(math.exp(x) for x in row))) for row, a in zip(logits.tolist(), [0, 0, 0, 1])]
+    weights = teacher_label_weights(batch, 3, 1.0)
+    assert weights.tolist() == pytest.approx([1 / 0.75, 4.0, 0.0])  # shares 3/4 and 1/4; action 2 never taught
+    _, stats = ppo_loss(net, batch, PPOConfig(teacher_coef=1.0), label_weights=weights)
+    # Action 0's three states and action 1's one count alike: (4/3 (l0 + l1 + l2) + 4 l3) / (4 + 4).
+    assert stats.teacher_loss == pytest.approx((4 / 3 * sum(nll[:3]) + 4 * nll[3]) / 8, abs=1e-5)
+    half = teacher_label_weights(batch, 3, 0.5)
+    assert half.tolist() == pytest.approx([0.75 ** -0.5, 2.0, 0.0])
+    assert teacher_label_weights(batch, 3, 0.0) is None
+
+
 def test_updates_on_the_teacher_term_alone_bring_the_policy_to_the_teachers_actions():
     net = _net()
     batch = _batch(net, [0] * 64)
@@ -84,6 +100,9 @@ def test_a_teacher_weight_is_refused_where_the_scenario_has_no_teacher():
     config = TrainConfig.for_scenario("highway")
     config.ppo.teacher_coef = -1.0
     with pytest.raises(ValueError, match="must be 0 or more"):
+        config.validate()
+    config.ppo.teacher_coef, config.ppo.teacher_balance = 1.0, 2.0
+    with pytest.raises(ValueError, match="teacher_balance must lie in"):
         config.validate()
 
 
