@@ -42,6 +42,7 @@ from marl.adapters import make_adapter
 from marl.checkpoint import POLICY, network_meta, save_policy, warm_start
 from marl.config import TrainConfig
 from marl.networks import StyleActorCritic
+from marl.ppo import action_share_weights
 
 LOG = "imitation.jsonl"
 """One line per DAgger round in the run folder."""
@@ -63,6 +64,9 @@ class ImitationConfig:
     learning_rate: float = 1e-3
     value_coef: float = 0.5
     """Weight of the critic's loss beside the policy's cross-entropy."""
+    balance: float = 0.0
+    """Each teacher action's states weighted by its share of all the labels to the power -balance: 0 the plain
+    cross-entropy, 1 every action alike (a driver's rare brakes and escapes count more)."""
 
     def validate(self) -> None:
         if self.rounds < 1 or self.episodes < 1 or self.epochs < 1 or self.batch_size < 1:
@@ -71,6 +75,8 @@ class ImitationConfig:
             raise ValueError(f"beta must lie in [0, 1], got {self.beta}")
         if self.learning_rate <= 0 or self.value_coef < 0:
             raise ValueError("learning_rate must be positive and value_coef at least 0")
+        if not 0.0 <= self.balance <= 1.0:
+            raise ValueError(f"balance must lie in [0, 1], got {self.balance}")
 
 
 def load_teacher(scenario: str) -> Any:
@@ -179,6 +185,7 @@ class Imitation:
             self.net.update_value_norm(returns, beta=0.0)  # the statistics of every return so far
         scale = self.net.value_scale if self.net.value_norm else returns.std(0).clamp_min(1e-3)
         n, cfg = len(action), self.imitation
+        weights = action_share_weights(action, self.net.n_actions, cfg.balance) if cfg.balance > 0 else None
         losses, accuracy = [], []
         for _ in range(cfg.epochs):
             order = torch.randperm(n, generator=self.generator)
@@ -186,7 +193,7 @@ class Imitation:
                 rows = order[start:start + cfg.batch_size]
                 logits, values = self.net(obs[rows], style[rows], mask[rows], ids[rows],
                                           state[rows] if state is not None else None)
-                policy_loss = torch.nn.functional.cross_entropy(logits, action[rows])
+                policy_loss = torch.nn.functional.cross_entropy(logits, action[rows], weight=weights)
                 value_loss = (((values - returns[rows]) / scale) ** 2).mean()
                 loss = policy_loss + cfg.value_coef * value_loss
                 self.optimizer.zero_grad()

@@ -173,16 +173,22 @@ def advantage_shares(advantages: torch.Tensor, advantage_norm: str = "sum", powe
     return (parts * (total - total.mean())[:, None]).mean(0) / (total.var(unbiased=False) + 1e-12)
 
 
+def action_share_weights(labels: torch.Tensor, n_actions: int, balance: float) -> torch.Tensor:
+    """Per-action weights (n_actions,): each action's share of ``labels`` to the power ``-balance`` (0 for an
+    action that never occurs). ``balance`` 0 weighs every label alike, 1 every action's labels alike."""
+    counts = torch.bincount(labels.long(), minlength=n_actions).float()
+    share = counts / counts.sum().clamp_min(1.0)
+    return torch.where(counts > 0, share.clamp_min(1e-12) ** -balance, torch.zeros_like(share))
+
+
 def teacher_label_weights(batch: Batch, n_actions: int, balance: float) -> torch.Tensor | None:
-    """Per-action weights (n_actions,) of the teacher's cross-entropy: each action's share of the batch's allowed
-    labels to the power ``-balance`` (None when the batch has no teacher labels or ``balance`` is 0)."""
+    """Per-action weights (n_actions,) of the teacher's cross-entropy, from the batch's allowed labels
+    (:func:`action_share_weights`; None when the batch has no teacher labels or ``balance`` is 0)."""
     if batch.teacher_actions is None or balance <= 0.0 or len(batch) == 0:
         return None
     taught = batch.teacher_actions.long()
     allowed = batch.mask.bool().gather(-1, taught[:, None]).squeeze(-1)
-    counts = torch.bincount(taught[allowed], minlength=n_actions).float()
-    share = counts / counts.sum().clamp_min(1.0)
-    return torch.where(counts > 0, share.clamp_min(1e-12) ** -balance, torch.zeros_like(share))
+    return action_share_weights(taught[allowed], n_actions, balance)
 
 
 def ppo_loss(net: StyleActorCritic, batch: Batch, config: PPOConfig, advantage_norm: str = "sum",

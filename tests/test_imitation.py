@@ -83,6 +83,33 @@ def test_refusals_name_the_problem(tmp_path):
         Imitation(TrainConfig.for_scenario("highway", env_version=2), run)
     with pytest.raises(ValueError, match="beta"):
         ImitationConfig(beta=1.5).validate()
+    with pytest.raises(ValueError, match="balance must lie in"):
+        ImitationConfig(balance=1.5).validate()
+
+
+@pytest.mark.parametrize("balance, expected", [(0.0, 0.1), (1.0, 0.5)])
+def test_balance_lifts_a_rare_teacher_action_to_its_weighted_share(tmp_path, balance, expected):
+    # One state, labelled FASTER 9 times in 10 and SLOWER once: the plain cross-entropy learns p(SLOWER) = 0.1,
+    # balance 1 counts both actions' labels alike, so p(SLOWER) = 0.5.
+    config = TrainConfig.for_scenario("highway", env_version=2)
+    job = Imitation(config, tmp_path / "run", ImitationConfig(epochs=150, batch_size=200, learning_rate=1e-2,
+                                                              balance=balance))
+    try:
+        arrays = job.adapter.reset(0, "agents", None)
+        n = 200
+        labels = np.where(np.arange(n) % 10 == 0, 4, 3)
+        job._data = {"obs": [np.repeat(arrays.obs, n, 0)], "style": [np.repeat(arrays.style, n, 0)],
+                     "mask": [np.repeat(arrays.mask, n, 0)], "state": [], "action": [labels],
+                     "returns": [np.zeros((n, len(job.net.value_terms or [0])), dtype=np.float32)]}
+        job._train()
+        with torch.no_grad():
+            logits, _ = job.net(torch.as_tensor(arrays.obs), torch.as_tensor(arrays.style),
+                                torch.as_tensor(arrays.mask), torch.zeros(1, dtype=torch.long))
+        probs = torch.softmax(logits, -1)[0]
+    finally:
+        job.close()
+    assert float(probs[4]) == pytest.approx(expected, abs=0.05)
+    assert float(probs[3] + probs[4]) > 0.97
 
 
 def test_the_teacher_plays_as_a_policy_through_play_as_it_drives_the_env_directly():
