@@ -270,7 +270,9 @@ def scenarios() -> tuple[Scenario, ...]:
 def _highway_env(version: int, **kwargs: Any):
     from envs.highway.parallel import HighwayParallelEnv
 
-    if version == 2:
+    if version == 3:
+        from envs.highway.style_env_v3 import HighwayStyleEnvV3 as env_class
+    elif version == 2:
         from envs.highway.style_env_v2 import HighwayStyleEnvV2 as env_class
     elif version == 1:
         from envs.highway.style_env_v1 import HighwayStyleEnvV1 as env_class
@@ -374,7 +376,7 @@ FOOTBALL_FIELDS: Mapping[str, Any] = MappingProxyType({
 """The ``Scenario`` fields every GRF scenario shares (its env is a ``FootballStyleEnv``); ``**`` them in."""
 
 HIGHWAY_SCENARIO = register_scenario(Scenario(
-    name="highway", spec=HIGHWAY, versions=(0, 1, 2), env_factory=_highway_env, learner_team="ego", n_actions=5,
+    name="highway", spec=HIGHWAY, versions=(0, 1, 2, 3), env_factory=_highway_env, learner_team="ego", n_actions=5,
     # Table 3. The needed gaps come from envs/highway/metrics.py's Table 10 ranges: speed high starts at
     # 27.5 m/s and low ends at 22.5; TTC 8.5 against 7.5 s; lane changes 6 against 1.5 per minute; a lane
     # group's criterion share (0.5 for one lane, 0.75 for the two middle ones) less its share of the road.

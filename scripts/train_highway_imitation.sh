@@ -18,8 +18,9 @@ cd "$(dirname "$0")/.."
 RUN_DIR="${RUN_DIR:-runs/highway-imitate-ppo}"
 IMITATE_DIR="${IMITATE_DIR:-runs/highway-imitate}"
 SEED="${SEED:-0}"
+VERSION="${ENV_VERSION:-2}"  # 3: behind the safety shield (docs/highway.md); the copy of v2 starts it alike
 if [ ! -f "$IMITATE_DIR/policy.pt" ]; then
-  .venv/bin/lcmsp imitate --scenario highway --env_version 2 --network.value_norm true --critic.per_term true \
+  .venv/bin/lcmsp imitate --scenario highway --env_version "$VERSION" --network.value_norm true --critic.per_term true \
     --styles.eval_share 0.5 --ppo.gamma 0.99 --seed "$SEED" --torch_threads "${THREADS:-1}" \
     --run-dir "$IMITATE_DIR" --rounds "${ROUNDS:-6}" --episodes "${EPISODES:-40}"
 fi
@@ -29,6 +30,6 @@ KICKSTART=(--ppo.teacher_coef "$TEACHER" --ppo.teacher_coef_final "$TEACHER_FINA
            --ppo.teacher_anneal_updates "${TEACHER_UPDATES:-100}" --ppo.teacher_balance "${TEACHER_BALANCE:-0.5}")
 if [ "$TEACHER" = 0 ]; then KICKSTART=(); fi
 if [ -f "$RUN_DIR/checkpoint.pt" ]; then START=(--resume); else START=(--init_from "$IMITATE_DIR"); fi
-RUN_DIR="$RUN_DIR" ENV_VERSION=2 VALUE_NORM=true WORKERS="${WORKERS:-1}" ENVS="${ENVS:-4}" UPDATES="${UPDATES:-1000}" \
+RUN_DIR="$RUN_DIR" ENV_VERSION="$VERSION" VALUE_NORM=true WORKERS="${WORKERS:-1}" ENVS="${ENVS:-4}" UPDATES="${UPDATES:-1000}" \
   ADV_NORM="${ADV_NORM:-sum}" SEED="$SEED" exec ./scripts/train_highway.sh "${START[@]}" \
   --torch_threads "${THREADS:-1}" --ppo.entropy_coef 0.01 --ppo.entropy_anneal_updates 0 --ppo.learning_rate 1e-4 "${KICKSTART[@]}" "$@"

@@ -38,11 +38,8 @@ from typing import Any
 
 import numpy as np
 
-from envs.highway.fast_sim import NeighbourIndex
+from envs.highway.shield import FASTER, IDLE, LANE_LEFT, LANE_RIGHT, SLOWER, LaneView, neighbour_lanes
 from envs.styles import HIGHWAY
-
-# highway-env's DiscreteMetaAction indices.
-LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER = 0, 1, 2, 3, 4
 
 
 @dataclass(frozen=True)
@@ -86,15 +83,6 @@ class DriverSettings:
     """At a low TTC the car does not overtake, and drives at the top speed while a car is ahead nearer than this."""
 
 
-@dataclass
-class _Lane:
-    exists: bool
-    front_gap: float = np.inf
-    front_speed: float = np.inf
-    rear_gap: float = np.inf
-    rear_speed: float = -np.inf
-
-
 def _level(value: float) -> str:
     """A Float parameter's Table 10 level."""
     return "low" if value < 0.25 else "high" if value > 0.75 else "mid"
@@ -135,7 +123,7 @@ class StyleDriver:
         self._min_speed = float(ego.target_speeds[0])
         target_index = int(round(2 * float(np.clip(style["speed"], 0.0, 1.0))))
         target_speed = float(ego.target_speeds[target_index])
-        lanes = self._lanes(road, ego, lanes_count)
+        lanes = neighbour_lanes(road, ego, lanes_count)
         own = lanes[1]
         preferred = self._preferred(style, lanes_count)
         if lane not in preferred:
@@ -150,45 +138,18 @@ class StyleDriver:
         return self._speed_action(style, ego, own, speed, target_index, target_speed)
 
     # ----------------------------------------------------------------- private
-    def _lanes(self, road: Any, ego: Any, lanes_count: int) -> list[_Lane]:
-        """The lane to the left, the ego's and the one to the right."""
-        index = NeighbourIndex(road)
-        _from, _to, lane_id = ego.lane_index
-        x, half = float(ego.position[0]), ego.LENGTH / 2
-        out = []
-        for offset in (-1, 0, 1):
-            target = lane_id + offset
-            if not 0 <= target < lanes_count:
-                out.append(_Lane(False))
-                continue
-            front, rear = index.neighbours(road, ego, (_from, _to, target))
-            lane = _Lane(True)
-            if front is not None:
-                lane.front_gap = float(front.position[0]) - x - half - front.LENGTH / 2
-                lane.front_speed = float(front.velocity[0])
-            if rear is not None:
-                lane.rear_gap = x - float(rear.position[0]) - half - rear.LENGTH / 2
-                lane.rear_speed = float(rear.velocity[0])
-            out.append(lane)
-        return out
-
     @staticmethod
     def _preferred(style: dict[str, float], lanes_count: int) -> set[int]:
         groups = {"lane_left": {0}, "lane_middle": set(range(1, lanes_count - 1)), "lane_right": {lanes_count - 1}}
         asked = [groups[name] for name in groups if style[name] >= 0.5]
         return set().union(*asked) if asked else set(range(lanes_count))
 
-    def _safe(self, lane: _Lane, speed: float, escaping: bool = False) -> bool:
+    def _safe(self, lane: LaneView, speed: float, escaping: bool = False) -> bool:
         """Whether moving into ``lane`` leaves room ahead and behind (and, unless ``escaping``, no car slower
         than the lowest target speed near ahead)."""
         s = self.settings
-        if not lane.exists:
-            return False
-        closing_front = max(speed - lane.front_speed, 0.0) if np.isfinite(lane.front_speed) else 0.0
-        closing_rear = max(lane.rear_speed - speed, 0.0) if np.isfinite(lane.rear_speed) else 0.0
         crawling = not escaping and lane.front_gap < s.crawl_gap_m and lane.front_speed < self._min_speed + 0.5
-        return (lane.front_gap > s.front_margin_m + 1.5 * closing_front
-                and lane.rear_gap > s.rear_margin_m + 1.5 * closing_rear and not crawling)
+        return lane.clears(speed, s.front_margin_m, s.rear_margin_m) and not crawling
 
     def _may_change(self, style: dict[str, float], reason: str) -> bool:
         """Whether Change Lane allows a change now, for ``reason``: ``group`` (reaching an asked lane: always),
@@ -208,7 +169,7 @@ class StyleDriver:
             return self._since_change_s >= s.fast_interval_s
         return self._changes < 3 and self._since_change_s >= s.mid_interval_s
 
-    def _lane_move(self, style: dict[str, float], lane: int, lanes: list[_Lane], preferred: set[int],
+    def _lane_move(self, style: dict[str, float], lane: int, lanes: list[LaneView], preferred: set[int],
                    speed: float, target_speed: float) -> int | None:
         s = self.settings
         own = lanes[1]
@@ -259,7 +220,7 @@ class StyleDriver:
                 return commands[max(options)[1]]
         return None
 
-    def _speed_action(self, style: dict[str, float], ego: Any, own: _Lane, speed: float, target_index: int,
+    def _speed_action(self, style: dict[str, float], ego: Any, own: LaneView, speed: float, target_index: int,
                       target_speed: float) -> int:
         s = self.settings
         closing = speed - own.front_speed
