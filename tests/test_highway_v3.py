@@ -111,7 +111,22 @@ def test_an_override_is_taken_paid_for_and_counted_and_v2_crashes_where_v3_does_
     assert overrides > 0 and v3.shield_overrides == overrides
     assert sorted(set(terms)) == ([-0.25, 0.0] if overrides < 40 else [-0.25])
     assert all(t == -0.25 for t, a in zip(terms, taken) if a != FASTER)
+    assert v3.episode_metrics().shield_share == pytest.approx(overrides / 40)
+    assert v3.episode_metrics(since=20).shield_share == pytest.approx(sum(t < 0 for t in terms[20:]) / 20)
+    assert v2.episode_metrics().shield_share == 0.0
     v2.close(), v3.close()
+
+
+def test_the_last_steps_info_carries_the_shield_share():
+    env = HighwayStyleEnvV3(HighwayStyleConfigV3(duration_s=2.0))
+    env.reset(seed=1)
+    for _ in range(20):
+        *_, terminated, truncated, info = env.step(LANE_RIGHT)
+        if terminated or truncated:
+            break
+    assert truncated and "episode_metrics" in info
+    assert info["episode_metrics"]["shield_share"] == pytest.approx(info["shield_overrides"] / 20)
+    env.close()
 
 
 def test_the_scenario_offers_v3_with_the_shield_term():

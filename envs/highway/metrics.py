@@ -138,6 +138,8 @@ class EpisodeMetrics:
     lane_changes_per_min: float = math.nan
     """Completed lane changes (lane lines crossed) per minute of driving: the Change Lane criterion
     (NaN in records written before it was measured)."""
+    shield_share: float = 0.0
+    """Share of steps whose action the safety shield replaced (``lcmsp/HighwayStyle-v3``; 0 without a shield)."""
 
     def share(self, group: str) -> float:
         if group not in LANE_GROUPS:

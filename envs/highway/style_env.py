@@ -204,7 +204,7 @@ class HighwayStyleEnv(gym.Env):
         self._on_step(metrics, bool(terminated))
         info: dict[str, Any] = {**metrics.as_info(), "reward_terms": terms, "style": self._style.copy()}
         if terminated or truncated:
-            info["episode_metrics"] = self._recorder.summary().as_dict()
+            info["episode_metrics"] = self.episode_metrics().as_dict()
         return self._observation(kinematics), total_reward(terms), bool(terminated), bool(truncated), info
 
     def render(self) -> np.ndarray | None:

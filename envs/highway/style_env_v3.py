@@ -19,18 +19,21 @@ shield     ``-shield_cost`` on a step whose action the shield replaced
 
 ``info["shielded"]`` says whether this step's action was replaced,
 ``info["action_taken"]`` what was done instead and ``info["shield_overrides"]``
-how many actions were replaced in the episode so far. The observation, the
+how many actions were replaced in the episode so far; the episode metrics'
+``shield_share`` is the share of steps replaced (what evaluation reports). The observation, the
 simulation, the metrics (of the action taken) and the criteria are v2's.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from envs.highway.metrics import StepMetrics
+from envs.highway.metrics import EpisodeMetrics, StepMetrics
 from envs.highway.rewards_v1 import TERMS
 from envs.highway.shield import SafetyShield, ShieldSettings
 from envs.highway.style_env_v1 import HighwayStyleConfigV1
@@ -66,10 +69,11 @@ class HighwayStyleEnvV3(HighwayStyleEnvV2):
         self._shield = SafetyShield(self.config.shield)
         self._shielded = False
         self._overrides = 0
+        self._shield_steps: list[bool] = []  # per step of the episode: was its action replaced
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
         observation, info = super().reset(seed=seed, options=options)
-        self._shielded, self._overrides = False, 0
+        self._shielded, self._overrides, self._shield_steps = False, 0, []
         return observation, {**info, "shield_overrides": 0}
 
     def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict]:
@@ -79,6 +83,7 @@ class HighwayStyleEnvV3(HighwayStyleEnvV2):
         taken = self._shield.filter(sim.road, sim.vehicle, self.config.lanes_count, int(action))
         self._shielded = taken != int(action)
         self._overrides += int(self._shielded)
+        self._shield_steps.append(self._shielded)
         observation, reward, terminated, truncated, info = super().step(taken)
         info.update(shielded=self._shielded, action_taken=taken, shield_overrides=self._overrides)
         return observation, reward, terminated, truncated, info
@@ -87,6 +92,11 @@ class HighwayStyleEnvV3(HighwayStyleEnvV2):
     def shield_overrides(self) -> int:
         """How many of this episode's actions the shield replaced."""
         return self._overrides
+
+    def episode_metrics(self, since: int = 0) -> EpisodeMetrics:
+        summary = super().episode_metrics(since)
+        replaced = self._shield_steps[since:]
+        return dataclasses.replace(summary, shield_share=float(np.mean(replaced)) if replaced else math.nan)
 
     def _reward_terms(self, metrics: StepMetrics) -> dict[str, float]:
         terms = super()._reward_terms(metrics)
