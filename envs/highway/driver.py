@@ -38,34 +38,35 @@ from typing import Any
 
 import numpy as np
 
-from envs.highway.shield import FASTER, IDLE, LANE_LEFT, LANE_RIGHT, SLOWER, LaneView, neighbour_lanes
+from envs.highway.shield import FASTER, IDLE, LANE_LEFT, LANE_RIGHT, SLOWER, LaneView, ShieldSettings, neighbour_lanes
 from envs.styles import HIGHWAY
 
 
 @dataclass(frozen=True)
 class DriverSettings:
-    """The driver's margins (metres, seconds); the defaults were tuned on highway-v0's 50 vehicles."""
+    """The driver's margins (metres, seconds); the defaults were tuned on highway-v0's 50 vehicles. Those it
+    shares with the v3 safety shield take the shield's defaults, so the two keep the same margins."""
 
-    brake_ttc_s: float = 1.0
+    brake_ttc_s: float = ShieldSettings.brake_ttc_s
     """Brake when the time to collision with the car ahead is under this."""
     brake_headway_s: float = 0.0
     """Brake when the gap ahead is under this many seconds at the car's speed (plus ``brake_gap_m``)."""
-    brake_gap_m: float = 8.0
+    brake_gap_m: float = ShieldSettings.brake_gap_m
     escape_gap_m: float = 60.0
     """Closing on a car slower than the lowest target speed within this gap, the car changes lanes if it safely can..."""
     crawl_gap_m: float = 25.0
     """...and it moves into no lane with such a car nearer ahead than this."""
-    faster_headway_s: float = 0.5
+    faster_headway_s: float = ShieldSettings.faster_headway_s
     """Speed up only with a gap ahead of ``brake_gap_m`` plus this many seconds at the faster speed..."""
-    faster_closing_s: float = 1.0
+    faster_closing_s: float = ShieldSettings.faster_closing_s
     """...plus this many seconds of the closing speed the faster speed would have on the car ahead."""
     overtake_ttc_s: float = 2.0
     """Look for a faster lane when the time to collision ahead is under this..."""
     overtake_gap_m: float = 40.0
     """...or the gap ahead is under this and the car ahead is slower than the target speed."""
-    front_margin_m: float = 10.0
+    front_margin_m: float = ShieldSettings.front_margin_m
     """A lane to move into needs this gap ahead, plus 1.5 s of the closing speed on the car there."""
-    rear_margin_m: float = 5.0
+    rear_margin_m: float = ShieldSettings.rear_margin_m
     """...and this gap behind, plus 1.5 s of the closing speed of the car behind there."""
     far_gap_m: float = 60.0
     """At a high TTC the car does not close on a car ahead nearer than this."""
