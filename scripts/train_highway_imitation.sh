@@ -9,8 +9,9 @@
 # TEACHER=w keeps the driver in the loss during the fine-tune (kickstarting, docs/training.md): the cross-entropy
 # on the driver's action at every state the policy visits, weighted w at first and TEACHER_FINAL (default w / 5)
 # after TEACHER_UPDATES updates (default 100), each driver action weighted by its share of the labels to the power
-# -TEACHER_BALANCE (default 0.5: its rare brakes and escapes count more); TEACHER=0 (the default) fine-tunes on the
-# rewards alone.
+# -TEACHER_BALANCE (default 0, the plain cross-entropy; 0.5, which counts its rare brakes and escapes more, crashed more
+# on 2026-12-20); TEACHER=0 (the default) fine-tunes on the rewards alone. ENV_VERSION=3 fine-tunes behind the safety
+# shield (docs/highway.md); the kickstarted v3 run: ENV_VERSION=3 TEACHER=0.5.
 # Usage: [RUN_DIR=runs/highway-imitate-ppo] [IMITATE_DIR=runs/highway-imitate] [UPDATES=N] [THREADS=1] [TEACHER=w]
 #        ./scripts/train_highway_imitation.sh [overrides for lcmsp train]
 set -euo pipefail
@@ -27,7 +28,7 @@ fi
 TEACHER="${TEACHER:-0}"
 TEACHER_FINAL="${TEACHER_FINAL:-$(python3 -c "print($TEACHER / 5)")}"
 KICKSTART=(--ppo.teacher_coef "$TEACHER" --ppo.teacher_coef_final "$TEACHER_FINAL"
-           --ppo.teacher_anneal_updates "${TEACHER_UPDATES:-100}" --ppo.teacher_balance "${TEACHER_BALANCE:-0.5}")
+           --ppo.teacher_anneal_updates "${TEACHER_UPDATES:-100}" --ppo.teacher_balance "${TEACHER_BALANCE:-0}")
 if [ "$TEACHER" = 0 ]; then KICKSTART=(); fi
 if [ -f "$RUN_DIR/checkpoint.pt" ]; then START=(--resume); else START=(--init_from "$IMITATE_DIR"); fi
 RUN_DIR="$RUN_DIR" ENV_VERSION="$VERSION" VALUE_NORM=true WORKERS="${WORKERS:-1}" ENVS="${ENVS:-4}" UPDATES="${UPDATES:-1000}" \
