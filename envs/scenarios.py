@@ -128,6 +128,8 @@ class Scenario:
     teacher: str | None = None
     """``module:Class`` of a scripted player that follows the styles by rule, for ``lcmsp imitate``
     (:mod:`marl.imitation`): ``reset()`` at each episode's start, ``act(env)`` the action for the env's state."""
+    teacher_version: int | None = None
+    """The env version ``--policy teacher`` plays (None: the latest): one whose env does not alter its actions."""
 
     # ------------------------------------------------------------- versions and envs
     def check_version(self, version: int) -> int:
@@ -390,6 +392,7 @@ HIGHWAY_SCENARIO = register_scenario(Scenario(
         "lane_right": Indicator("share_right", "in right lane ratio", "%", _PERCENT, needed=0.25),
     },
     teacher="envs.highway.driver:StyleDriver",
+    teacher_version=2,  # v3's shield would filter the driver's actions; v2 measures the driver alone
     adapter="one_agent", stats_reader=_highway_stats, mark_reader=_highway_mark, since_reader=_highway_since,
     metrics_reader=_highway_metrics, criteria=_highway_criteria, precondition=_no_crash,
     description=(

@@ -52,8 +52,10 @@ class TeacherPolicy:
 
         self.scenario = scenario
         self.teacher = load_teacher(scenario)
-        self.env_version = max(get_scenario(scenario).versions)
-        """The env version it is evaluated on (any would do: it reads the simulation, not the observation)."""
+        spec = get_scenario(scenario)
+        self.env_version = max(spec.versions) if spec.teacher_version is None else spec.check_version(spec.teacher_version)
+        """The env version it is evaluated on (it reads the simulation, not the observation; the scenario names
+        the version when a later one alters the actions, as highway v3's shield does)."""
         self._env: Any = None
 
     def on_reset(self, env: Any) -> None:
