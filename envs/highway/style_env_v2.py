@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from envs.highway.fast_sim import NeighbourIndex
+from envs.highway.shield import neighbour_lanes
 from envs.highway.style_env_v1 import HighwayStyleEnvV1
 from envs.styles import HIGHWAY
 
@@ -51,28 +51,20 @@ def lane_gaps(road: Any, ego: Any, lanes_count: int) -> np.ndarray:
     """The (3 * 5,) lane-gap features of ``ego`` on ``road`` (module table), left lane first.
 
     The road must be highway-v0's: straight lanes along the x axis (what
-    :class:`~envs.highway.fast_sim.NeighbourIndex` indexes).
+    :func:`~envs.highway.shield.neighbour_lanes` indexes).
     """
-    index = NeighbourIndex(road)
-    _from, _to, lane_id = ego.lane_index
-    ego_x, ego_vx = float(ego.position[0]), float(ego.velocity[0])
-    half_ego = ego.LENGTH / 2
+    ego_vx = float(ego.velocity[0])
     out = np.zeros((len(LANE_OFFSETS), len(LANE_GAP_FEATURES)), dtype=np.float32)
-    for row, offset in enumerate(LANE_OFFSETS):
-        target = lane_id + offset
-        if not 0 <= target < lanes_count:
+    for row, lane in enumerate(neighbour_lanes(road, ego, lanes_count)):
+        if not lane.exists:
             continue  # off the road: exists 0, both gaps 0 (blocked), no closing speed
-        front, rear = index.neighbours(road, ego, (_from, _to, target))
         out[row, 0] = 1.0
-        out[row, 1] = out[row, 3] = 1.0
-        if front is not None:
-            gap = float(front.position[0]) - ego_x - half_ego - front.LENGTH / 2
-            out[row, 1] = min(max(gap / GAP_RANGE_M, 0.0), 1.0)
-            out[row, 2] = min(max((ego_vx - float(front.velocity[0])) / CLOSING_RANGE_MPS, -1.0), 1.0)
-        if rear is not None:
-            gap = ego_x - float(rear.position[0]) - half_ego - rear.LENGTH / 2
-            out[row, 3] = min(max(gap / GAP_RANGE_M, 0.0), 1.0)
-            out[row, 4] = min(max((float(rear.velocity[0]) - ego_vx) / CLOSING_RANGE_MPS, -1.0), 1.0)
+        out[row, 1] = min(max(lane.front_gap / GAP_RANGE_M, 0.0), 1.0)  # 1 with none ahead (an infinite gap)
+        out[row, 3] = min(max(lane.rear_gap / GAP_RANGE_M, 0.0), 1.0)
+        if np.isfinite(lane.front_speed):
+            out[row, 2] = min(max((ego_vx - lane.front_speed) / CLOSING_RANGE_MPS, -1.0), 1.0)
+        if np.isfinite(lane.rear_speed):
+            out[row, 4] = min(max((lane.rear_speed - ego_vx) / CLOSING_RANGE_MPS, -1.0), 1.0)
     return out.reshape(-1)
 
 

@@ -67,13 +67,11 @@ class HighwayStyleEnvV3(HighwayStyleEnvV2):
             raise ValueError(f"shield_cost = {config.shield_cost} must be 0 or more: it is a cost")
         super().__init__(config, render_mode, **overrides)
         self._shield = SafetyShield(self.config.shield)
-        self._shielded = False
-        self._overrides = 0
         self._shield_steps: list[bool] = []  # per step of the episode: was its action replaced
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
         observation, info = super().reset(seed=seed, options=options)
-        self._shielded, self._overrides, self._shield_steps = False, 0, []
+        self._shield_steps = []
         return observation, {**info, "shield_overrides": 0}
 
     def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict]:
@@ -81,17 +79,15 @@ class HighwayStyleEnvV3(HighwayStyleEnvV2):
             raise ValueError(f"action {action!r} is not in {self.action_space}")
         sim = self._sim
         taken = self._shield.filter(sim.road, sim.vehicle, self.config.lanes_count, int(action))
-        self._shielded = taken != int(action)
-        self._overrides += int(self._shielded)
-        self._shield_steps.append(self._shielded)
+        self._shield_steps.append(taken != int(action))
         observation, reward, terminated, truncated, info = super().step(taken)
-        info.update(shielded=self._shielded, action_taken=taken, shield_overrides=self._overrides)
+        info.update(shielded=self._shield_steps[-1], action_taken=taken, shield_overrides=self.shield_overrides)
         return observation, reward, terminated, truncated, info
 
     @property
     def shield_overrides(self) -> int:
         """How many of this episode's actions the shield replaced."""
-        return self._overrides
+        return sum(self._shield_steps)
 
     def episode_metrics(self, since: int = 0) -> EpisodeMetrics:
         summary = super().episode_metrics(since)
@@ -100,5 +96,5 @@ class HighwayStyleEnvV3(HighwayStyleEnvV2):
 
     def _reward_terms(self, metrics: StepMetrics) -> dict[str, float]:
         terms = super()._reward_terms(metrics)
-        terms["shield"] = -self.config.shield_cost * float(self._shielded)
+        terms["shield"] = -self.config.shield_cost * float(self._shield_steps[-1])
         return terms
