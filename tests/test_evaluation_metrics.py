@@ -191,6 +191,30 @@ def test_combination_rows_per_set() -> None:
     assert rows["set-1"]["meta_behaviours"] == "speed, change_lane"
 
 
+def test_per_target_and_per_criterion_rows_show_which_style_failed() -> None:
+    fast_changing, slow = {"speed": 1.0, "change_lane": 1.0}, {"speed": 0.0}
+    records = [
+        # Fast enough, too few changes: the target fails on change_lane alone.
+        EpisodeRecord(job(study="combinations", target=fast_changing, set="set-1", label="fast"), 100, False,
+                      highway_stats(speed=29.0, changes_per_min=3.0)),
+        EpisodeRecord(job(study="combinations", target=fast_changing, set="set-1", label="fast", seed=1), 100, False,
+                      highway_stats(speed=28.0, changes_per_min=7.5)),
+        # A crash fails every criterion of its target, whatever the metrics say.
+        EpisodeRecord(job(study="combinations", target=slow, set="set-1", label="slow"), 100, False,
+                      highway_stats(speed=20.0, crashed=True)),
+        EpisodeRecord(job(study="indicators", param="speed", value=1.0), 100, False, highway_stats(speed=20.0)),
+    ]
+    targets = {r["target"]: r for r in style_eval.combination_target_rows(records)}
+    assert targets["fast"]["success_mean"] == 0.5 and targets["fast"]["seeds"] == 2
+    assert targets["slow"]["success_mean"] == 0.0 and targets["slow"]["episodes"] == 1
+    criteria = {(r["parameter"], r["value"]): r for r in style_eval.criterion_rows(records)}
+    assert set(criteria) == {("speed", 1.0), ("change_lane", 1.0), ("speed", 0.0)}
+    assert criteria[("speed", 1.0)]["met_mean"] == 1.0 and criteria[("speed", 1.0)]["indicator_mean"] == 28.5
+    assert criteria[("change_lane", 1.0)]["met_mean"] == 0.5
+    assert criteria[("change_lane", 1.0)]["indicator_mean"] == pytest.approx((3.0 + 7.5) / 2)
+    assert criteria[("speed", 0.0)]["met_mean"] == 0.0 and criteria[("speed", 0.0)]["indicator_mean"] == 20.0
+
+
 def test_extreme_styles_follow_d43_baseline() -> None:
     spec = get_spec("grf-5v5")
     rows = style_eval.extreme_styles(spec)

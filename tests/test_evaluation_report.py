@@ -156,6 +156,9 @@ def test_a_trained_checkpoint_is_evaluated_and_a_mismatched_one_refused(monkeypa
     labelled = {json.dumps(r["target"], sort_keys=True) for r in map(json.loads, data.read_text().splitlines())
                 if r.get("set") == "navigate" and r.get("target")}
     assert set(rows) == {"navigate", "shot"} and int(rows["navigate"]["targets"]) == len(labelled) > 16
+    # One level down: a row per played target, and one per targeted parameter and asked value.
+    assert len(read_csv(out / "tables/combination_targets.csv")) == sum(int(r["targets"]) for r in rows.values())
+    assert {r["parameter"] for r in read_csv(out / "tables/criteria.csv")} >= {"move_dribble", "shot_goal_area"}
     capsys.readouterr()
     assert run_cli(monkeypatch, "evaluate", "combinations", "--scenario", "grf-two-player", "--policy",
                    str(run_dir / "policy.pt"), "--out", str(tmp_path / "other")) == 2

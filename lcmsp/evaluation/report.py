@@ -218,6 +218,21 @@ def build_tables(results: Results) -> list[Table]:
             combos, {"set": _col("set"), "meta-behaviours": _col("meta_behaviours"), "targets": _col("targets"),
                      "episodes": _col("episodes"), "success": _pct("success_mean", "success_std")},
             plot="combinations"))
+        tables.append(Table(
+            "combination_targets", "Success per target (Table 11, one level down)",
+            "Each distinct target of the sets above, played at its full style. Mean ± std over seeds.",
+            style_eval.combination_target_rows(episodes),
+            {"set": _col("set"), "target": _col("target"), "episodes": _col("episodes"),
+             "success": _pct("success_mean", "success_std")}))
+        tables.append(Table(
+            "criteria", "Each style's own criterion in the combination episodes",
+            "Per targeted parameter and asked value, over every episode that asks for it: how often its Table 10 "
+            "criterion was met (mean ± std over seeds; highway's include the no-collision precondition) and its "
+            "indicator's mean. A target fails when any of its styles fails: this shows which.",
+            style_eval.criterion_rows(episodes),
+            {"parameter": _col("parameter"), "asked": _num("value"), "episodes": _col("episodes"),
+             "met": _pct("met_mean", "met_std"), "indicator": _col("indicator"),
+             "mean": lambda row: "/" if not row["indicator"] else f"{row['indicator_mean']:.3g} {row['unit']}".strip()}))
     extremes = style_eval.metric_rows(episodes, style_eval.EXTREMES, ("label",))
     if extremes:
         metric_names = _metric_names(extremes)

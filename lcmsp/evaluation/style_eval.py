@@ -25,7 +25,8 @@ import numpy as np
 
 from envs.styles import StyleGenerator, StyleKind, StyleSpec, get_spec
 from lcmsp.evaluation.episodes import EpisodeJob, EpisodeRecord, episode_seed
-from lcmsp.evaluation.metrics import flat_metrics, indicator, succeeded
+from envs.scenarios import MEETS
+from lcmsp.evaluation.metrics import flat_metrics, indicator, judge, succeeded
 from lcmsp.evaluation.stats import over_seeds
 from lcmsp.instructions import Instruction, combination_sets
 
@@ -176,6 +177,52 @@ def combination_rows(records: Iterable[EpisodeRecord]) -> list[dict[str, Any]]:
         rows.append({"scenario": scenario, "set": set_name, "meta_behaviours": ", ".join(meta),
                      "targets": len(labels[(scenario, set_name)]), "episodes": sum(len(v) for v in by_seed.values()),
                      "seeds": n_seeds, "success_mean": mean, "success_std": std})
+    return rows
+
+
+def combination_target_rows(records: Iterable[EpisodeRecord]) -> list[dict[str, Any]]:
+    """Table 11 one level down: each distinct target's success (mean and std over seeds), set by set."""
+    by_target: dict[tuple[str, str, str], dict[int, list[float]]] = defaultdict(lambda: defaultdict(list))
+    for record in records:
+        if record.job.study != COMBINATIONS:
+            continue
+        key = (record.job.scenario, record.job.tags["set"], record.job.tags["label"])
+        by_target[key][record.job.seed].append(float(succeeded(record.job.scenario, record.job.target, record.stats)))
+    rows = []
+    for (scenario, set_name, label), by_seed in sorted(by_target.items(), key=lambda item: item[0][:2]):
+        mean, std, n_seeds = over_seeds(by_seed)
+        rows.append({"scenario": scenario, "set": set_name, "target": label,
+                     "episodes": sum(len(v) for v in by_seed.values()), "seeds": n_seeds,
+                     "success_mean": mean, "success_std": std})
+    return rows
+
+
+def criterion_rows(records: Iterable[EpisodeRecord]) -> list[dict[str, Any]]:
+    """Each targeted parameter's own criterion over the combination episodes that ask for it, per asked value:
+    how often it was met (mean and std over seeds) and its indicator's mean, whatever the target's other
+    parameters did; an episode that fails its target shows here which of its styles failed."""
+    met: dict[tuple[str, str, float], dict[int, list[float]]] = defaultdict(lambda: defaultdict(list))
+    values: dict[tuple[str, str, float], list[float]] = defaultdict(list)
+    for record in records:
+        if record.job.study != COMBINATIONS:
+            continue
+        scenario = record.job.scenario
+        for name, verdict in judge(scenario, record.job.target, record.stats).items():
+            key = (scenario, name, float(record.job.target[name]))
+            met[key][record.job.seed].append(float(verdict))
+            shown = indicator(scenario, name)
+            if shown.metric != MEETS:
+                values[key].append(flat_metrics(scenario, record.stats)[shown.metric] * shown.scale)
+    rows = []
+    for (scenario, name, value), by_seed in sorted(met.items()):
+        mean, std, n_seeds = over_seeds(by_seed)
+        shown = indicator(scenario, name)
+        observed = values.get((scenario, name, value))
+        rows.append({"scenario": scenario, "parameter": name, "value": value,
+                     "episodes": sum(len(v) for v in by_seed.values()), "seeds": n_seeds,
+                     "met_mean": mean, "met_std": std, "indicator": shown.label if observed else "",
+                     "unit": shown.unit if observed else "",
+                     "indicator_mean": float(np.mean(observed)) if observed else float("nan")})
     return rows
 
 
