@@ -272,7 +272,9 @@ def scenarios() -> tuple[Scenario, ...]:
 def _highway_env(version: int, **kwargs: Any):
     from envs.highway.parallel import HighwayParallelEnv
 
-    if version == 3:
+    if version == 4:
+        from envs.highway.style_env_v4 import HighwayStyleEnvV4 as env_class
+    elif version == 3:
         from envs.highway.style_env_v3 import HighwayStyleEnvV3 as env_class
     elif version == 2:
         from envs.highway.style_env_v2 import HighwayStyleEnvV2 as env_class
@@ -378,7 +380,7 @@ FOOTBALL_FIELDS: Mapping[str, Any] = MappingProxyType({
 """The ``Scenario`` fields every GRF scenario shares (its env is a ``FootballStyleEnv``); ``**`` them in."""
 
 HIGHWAY_SCENARIO = register_scenario(Scenario(
-    name="highway", spec=HIGHWAY, versions=(0, 1, 2, 3), env_factory=_highway_env, learner_team="ego", n_actions=5,
+    name="highway", spec=HIGHWAY, versions=(0, 1, 2, 3, 4), env_factory=_highway_env, learner_team="ego", n_actions=5,
     # Table 3. The needed gaps come from envs/highway/metrics.py's Table 10 ranges: speed high starts at
     # 27.5 m/s and low ends at 22.5; TTC 8.5 against 7.5 s; lane changes 6 against 1.5 per minute; a lane
     # group's criterion share (0.5 for one lane, 0.75 for the two middle ones) less its share of the road.
@@ -392,7 +394,7 @@ HIGHWAY_SCENARIO = register_scenario(Scenario(
         "lane_right": Indicator("share_right", "in right lane ratio", "%", _PERCENT, needed=0.25),
     },
     teacher="envs.highway.driver:StyleDriver",
-    teacher_version=2,  # v3's shield would filter the driver's actions; v2 measures the driver alone
+    teacher_version=2,  # v3's and v4's shield would filter the driver's actions; v2 measures the driver alone
     adapter="one_agent", stats_reader=_highway_stats, mark_reader=_highway_mark, since_reader=_highway_since,
     metrics_reader=_highway_metrics, criteria=_highway_criteria, precondition=_no_crash,
     description=(

@@ -11,7 +11,8 @@
 # after TEACHER_UPDATES updates (default 100), each driver action weighted by its share of the labels to the power
 # -TEACHER_BALANCE (default 0, the plain cross-entropy; 0.5, which counts its rare brakes and escapes more, crashed more
 # on 2026-12-20); TEACHER=0 (the default) fine-tunes on the rewards alone. ENV_VERSION=3 fine-tunes behind the safety
-# shield (docs/highway.md); the kickstarted v3 run: ENV_VERSION=3 TEACHER=0.5.
+# shield (docs/highway.md); the kickstarted v3 run: ENV_VERSION=3 TEACHER=0.5. ENV_VERSION=4: v3 with a TTC term that
+# also pays for a short headway (IMITATE_DIR may name a v3 run to start from: same observation).
 # Usage: [RUN_DIR=runs/highway-imitate-ppo] [IMITATE_DIR=runs/highway-imitate] [UPDATES=N] [THREADS=1] [TEACHER=w]
 #        ./scripts/train_highway_imitation.sh [overrides for lcmsp train]
 set -euo pipefail
@@ -19,7 +20,7 @@ cd "$(dirname "$0")/.."
 RUN_DIR="${RUN_DIR:-runs/highway-imitate-ppo}"
 IMITATE_DIR="${IMITATE_DIR:-runs/highway-imitate}"
 SEED="${SEED:-0}"
-VERSION="${ENV_VERSION:-2}"  # 3: behind the safety shield (docs/highway.md); the copy of v2 starts it alike
+VERSION="${ENV_VERSION:-2}"  # 3, 4: behind the safety shield (docs/highway.md); the copy of v2 starts them alike
 if [ ! -f "$IMITATE_DIR/policy.pt" ]; then
   .venv/bin/lcmsp imitate --scenario highway --env_version "$VERSION" --network.value_norm true --critic.per_term true \
     --styles.eval_share 0.5 --ppo.gamma 0.99 --seed "$SEED" --torch_threads "${THREADS:-1}" \
