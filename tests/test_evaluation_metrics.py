@@ -213,6 +213,9 @@ def test_per_target_and_per_criterion_rows_show_which_style_failed() -> None:
     assert criteria[("change_lane", 1.0)]["met_mean"] == 0.5
     assert criteria[("change_lane", 1.0)]["indicator_mean"] == pytest.approx((3.0 + 7.5) / 2)
     assert criteria[("speed", 0.0)]["met_mean"] == 0.0 and criteria[("speed", 0.0)]["indicator_mean"] == 20.0
+    # Highway's precondition is no crash: the crashed episode is the only one that broke it.
+    assert criteria[("speed", 0.0)]["precondition_failed"] == 1.0
+    assert criteria[("speed", 1.0)]["precondition_failed"] == 0.0
 
 
 def test_extreme_styles_follow_d43_baseline() -> None:

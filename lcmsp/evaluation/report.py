@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
@@ -228,11 +229,14 @@ def build_tables(results: Results) -> list[Table]:
             "criteria", "Each style's own criterion in the combination episodes",
             "Per targeted parameter and asked value, over every episode that asks for it: how often its Table 10 "
             "criterion was met (mean ± std over seeds; highway's include the no-collision precondition) and its "
-            "indicator's mean. A target fails when any of its styles fails: this shows which.",
+            "indicator's mean, and how many of those episodes broke the scenario's precondition (highway: crashed). "
+            "A target fails when any of its styles fails: this shows which.",
             style_eval.criterion_rows(episodes),
             {"parameter": _col("parameter"), "asked": _num("value"), "episodes": _col("episodes"),
              "met": _pct("met_mean", "met_std"), "indicator": _col("indicator"),
-             "mean": lambda row: "/" if not row["indicator"] else f"{row['indicator_mean']:.3g} {row['unit']}".strip()}))
+             "mean": lambda row: "/" if not row["indicator"] else f"{row['indicator_mean']:.3g} {row['unit']}".strip(),
+             "precondition broken": lambda row: ("/" if math.isnan(row["precondition_failed"])
+                                                 else f"{100 * row['precondition_failed']:.1f}%")}))
     extremes = style_eval.metric_rows(episodes, style_eval.EXTREMES, ("label",))
     if extremes:
         metric_names = _metric_names(extremes)

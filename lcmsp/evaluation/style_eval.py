@@ -25,7 +25,7 @@ import numpy as np
 
 from envs.styles import StyleGenerator, StyleKind, StyleSpec, get_spec
 from lcmsp.evaluation.episodes import EpisodeJob, EpisodeRecord, episode_seed
-from envs.scenarios import MEETS
+from envs.scenarios import MEETS, get_scenario
 from lcmsp.evaluation.metrics import flat_metrics, indicator, judge, succeeded
 from lcmsp.evaluation.stats import over_seeds
 from lcmsp.instructions import Instruction, combination_sets
@@ -199,17 +199,22 @@ def combination_target_rows(records: Iterable[EpisodeRecord]) -> list[dict[str, 
 
 def criterion_rows(records: Iterable[EpisodeRecord]) -> list[dict[str, Any]]:
     """Each targeted parameter's own criterion over the combination episodes that ask for it, per asked value:
-    how often it was met (mean and std over seeds) and its indicator's mean, whatever the target's other
+    how often it was met (mean and std over seeds), its indicator's mean and the share of those episodes that
+    broke the scenario's precondition (highway: a crash; NaN without one), whatever the target's other
     parameters did; an episode that fails its target shows here which of its styles failed."""
     met: dict[tuple[str, str, float], dict[int, list[float]]] = defaultdict(lambda: defaultdict(list))
     values: dict[tuple[str, str, float], list[float]] = defaultdict(list)
+    broken: dict[tuple[str, str, float], list[float]] = defaultdict(list)
     for record in records:
         if record.job.study != COMBINATIONS:
             continue
         scenario = record.job.scenario
+        precondition = get_scenario(scenario).precondition
         for name, verdict in judge(scenario, record.job.target, record.stats).items():
             key = (scenario, name, float(record.job.target[name]))
             met[key][record.job.seed].append(float(verdict))
+            if precondition is not None:
+                broken[key].append(float(not precondition(record.stats)))
             shown = indicator(scenario, name)
             if shown.metric != MEETS:
                 values[key].append(flat_metrics(scenario, record.stats)[shown.metric] * shown.scale)
@@ -222,7 +227,9 @@ def criterion_rows(records: Iterable[EpisodeRecord]) -> list[dict[str, Any]]:
                      "episodes": sum(len(v) for v in by_seed.values()), "seeds": n_seeds,
                      "met_mean": mean, "met_std": std, "indicator": shown.label if observed else "",
                      "unit": shown.unit if observed else "",
-                     "indicator_mean": float(np.mean(observed)) if observed else float("nan")})
+                     "indicator_mean": float(np.mean(observed)) if observed else float("nan"),
+                     "precondition_failed": (float(np.mean(broken[(scenario, name, value)]))
+                                             if (scenario, name, value) in broken else float("nan"))})
     return rows
 
 
