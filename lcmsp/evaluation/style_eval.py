@@ -23,9 +23,9 @@ from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
+from envs.scenarios import MEETS, get_scenario
 from envs.styles import StyleGenerator, StyleKind, StyleSpec, get_spec
 from lcmsp.evaluation.episodes import EpisodeJob, EpisodeRecord, episode_seed
-from envs.scenarios import MEETS, get_scenario
 from lcmsp.evaluation.metrics import flat_metrics, indicator, judge, succeeded
 from lcmsp.evaluation.stats import over_seeds
 from lcmsp.instructions import Instruction, combination_sets
