@@ -176,15 +176,18 @@ def test_indicator_rows_mean_and_std_over_seeds_with_scale() -> None:
     assert row["unit"] == "/min" and row["mean"] == pytest.approx(7.5)
 
 
+def played(target: dict, set_name: str, label: str, stats: dict, **job_fields) -> EpisodeRecord:
+    """A combination episode of ``target`` (Table 11) that ended with ``stats``."""
+    return EpisodeRecord(job(study="combinations", target=target, set=set_name, label=label, **job_fields), 100,
+                         False, stats)
+
+
 def test_combination_rows_per_set() -> None:
     a, b = {"speed": 1.0, "change_lane": 1.0}, {"ttc": 1.0, "lane_right": 1.0}
     records = [
-        EpisodeRecord(job(study="combinations", target=a, set="set-1", label="a"), 100, False,
-                      highway_stats(speed=29.0, changes_per_min=7.5)),
-        EpisodeRecord(job(study="combinations", target=a, set="set-1", label="a", episode=1), 100, False,
-                      highway_stats(speed=29.0, changes_per_min=3.0)),
-        EpisodeRecord(job(study="combinations", target=b, set="set-3", label="b"), 100, False,
-                      highway_stats(ttc=9.5, right=0.9, middle=0.1)),
+        played(a, "set-1", "a", highway_stats(speed=29.0, changes_per_min=7.5)),
+        played(a, "set-1", "a", highway_stats(speed=29.0, changes_per_min=3.0), episode=1),
+        played(b, "set-3", "b", highway_stats(ttc=9.5, right=0.9, middle=0.1)),
     ]
     rows = {r["set"]: r for r in style_eval.combination_rows(records)}
     assert rows["set-1"]["success_mean"] == 0.5 and rows["set-3"]["success_mean"] == 1.0
@@ -195,13 +198,10 @@ def test_per_target_and_per_criterion_rows_show_which_style_failed() -> None:
     fast_changing, slow = {"speed": 1.0, "change_lane": 1.0}, {"speed": 0.0}
     records = [
         # Fast enough, too few changes: the target fails on change_lane alone.
-        EpisodeRecord(job(study="combinations", target=fast_changing, set="set-1", label="fast"), 100, False,
-                      highway_stats(speed=29.0, changes_per_min=3.0)),
-        EpisodeRecord(job(study="combinations", target=fast_changing, set="set-1", label="fast", seed=1), 100, False,
-                      highway_stats(speed=28.0, changes_per_min=7.5)),
+        played(fast_changing, "set-1", "fast", highway_stats(speed=29.0, changes_per_min=3.0)),
+        played(fast_changing, "set-1", "fast", highway_stats(speed=28.0, changes_per_min=7.5), seed=1),
         # A crash fails every criterion of its target, whatever the metrics say.
-        EpisodeRecord(job(study="combinations", target=slow, set="set-1", label="slow"), 100, False,
-                      highway_stats(speed=20.0, crashed=True)),
+        played(slow, "set-1", "slow", highway_stats(speed=20.0, crashed=True)),
         EpisodeRecord(job(study="indicators", param="speed", value=1.0), 100, False, highway_stats(speed=20.0)),
     ]
     targets = {r["target"]: r for r in style_eval.combination_target_rows(records)}
