@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Train (or, with --resume, continue) the shipped highway policy on lcmsp/HighwayStyle-v1
-# (ENV_VERSION=2: lcmsp/HighwayStyle-v2, which also observes the gaps in the ego's and the neighbouring lanes).
+# Train (or, with --resume, continue) the v1 highway policy (checkpoints/highway-v1, shipped until 2026-12-20) on
+# lcmsp/HighwayStyle-v1 (ENV_VERSION=2: lcmsp/HighwayStyle-v2, which also observes the gaps in the ego's and the neighbouring lanes).
 # The run folder holds checkpoint.pt (to resume), policy.pt (to act), progress.jsonl and TensorBoard logs.
 # The recipe (docs/training.md, "Highway v1"): gamma 0.99 (the v1 collision cost's horizon), entropy 0.03
 # annealed to 0.01 over 300 updates, the per-term critic, half of the episodes on evaluation-like styles,
@@ -11,10 +11,11 @@
 # instead of the env's 50, TRAFFIC=empty with none at all (the traffic curriculum, docs/training.md; it may
 # change on --resume; scripts/train_highway_curriculum.sh runs its stages). VALUE_NORM=true turns on the
 # PopArt value normalisation (docs/training.md).
-# The v0 policy was trained by the previous version of this script (docs/results.md).
+# The v0 policy was trained by the previous version of this script (docs/results.md). The shipped policy
+# (checkpoints/highway) was fine-tuned from the driver's copy by scripts/train_highway_imitation.sh, which calls this one.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-RUN_DIR="${RUN_DIR:-checkpoints/highway}"
+RUN_DIR="${RUN_DIR:-checkpoints/highway-v1}"
 PER_TERM=true
 if [ "${TRAFFIC:-0}" = empty ]; then ROAD=(--styles.empty_road true); else ROAD=(--styles.traffic_vehicles "${TRAFFIC:-0}"); fi
 if [ "${CRITIC:-per_term}" = "scalar" ]; then PER_TERM=false; fi
