@@ -210,6 +210,7 @@ def criterion_rows(records: Iterable[EpisodeRecord]) -> list[dict[str, Any]]:
             continue
         scenario = record.job.scenario
         precondition = get_scenario(scenario).precondition
+        metrics = flat_metrics(scenario, record.stats)
         for name, verdict in judge(scenario, record.job.target, record.stats).items():
             key = (scenario, name, float(record.job.target[name]))
             met[key][record.job.seed].append(float(verdict))
@@ -217,7 +218,7 @@ def criterion_rows(records: Iterable[EpisodeRecord]) -> list[dict[str, Any]]:
                 broken[key].append(float(not precondition(record.stats)))
             shown = indicator(scenario, name)
             if shown.metric != MEETS:
-                values[key].append(flat_metrics(scenario, record.stats)[shown.metric] * shown.scale)
+                values[key].append(metrics[shown.metric] * shown.scale)
     rows = []
     for (scenario, name, value), by_seed in sorted(met.items()):
         mean, std, n_seeds = over_seeds(by_seed)
