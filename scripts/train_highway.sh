@@ -12,7 +12,7 @@
 # change on --resume; scripts/train_highway_curriculum.sh runs its stages). VALUE_NORM=true turns on the
 # PopArt value normalisation (docs/training.md).
 # The v0 policy was trained by the previous version of this script (docs/results.md). The shipped policy
-# (checkpoints/highway) was fine-tuned from the driver's copy by scripts/train_highway_imitation.sh, which calls this one.
+# (checkpoints/highway, on v4) was fine-tuned from the driver's copy by scripts/train_highway_imitation.sh, which calls this one.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 RUN_DIR="${RUN_DIR:-checkpoints/highway-v1}"
