@@ -49,7 +49,7 @@ TARGETS: tuple[dict[str, float], ...] = (
 
 @dataclass
 class Args:
-    """Benchmark size; the defaults take about 4 minutes on one core."""
+    """Benchmark size; the defaults took about 5 minutes on one shared core."""
 
     episodes: int = 12
     """Drives per player and target."""
