@@ -24,8 +24,6 @@ import argparse
 import sys
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Callable
-
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -64,20 +62,13 @@ def _parse() -> Args:
     return Args(**vars(parser.parse_args()))
 
 
-def _style(target: dict[str, float]) -> np.ndarray:
-    style = HIGHWAY.neutral()
-    for name, value in target.items():
-        style[HIGHWAY.index(name)] = value
-    return style
-
-
 def _drive(env, target: dict[str, float], seed: int, player: str) -> EpisodeMetrics:
-    env.reset(seed=seed, options={"style": _style(target)})
-    driver = StyleDriver()
-    act: Callable[[], int] = (lambda: FASTER) if player == "faster, one lane" else (lambda: driver.act(env))
+    """One drive at ``target`` (the other parameters neutral) by ``player``; its episode metrics."""
+    env.reset(seed=seed, options={"style": HIGHWAY.to_vector(target, fill_neutral=True)})
+    driver = StyleDriver() if player == "driver" else None
     done = False
     while not done:
-        _, _, terminated, truncated, _ = env.step(act())
+        _, _, terminated, truncated, _ = env.step(driver.act(env) if driver is not None else FASTER)
         done = terminated or truncated
     return env.episode_metrics()
 
