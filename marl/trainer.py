@@ -68,6 +68,8 @@ class UpdateLog:
     worker_busy: float | None = None
     """The workers' mean share of ``collect_seconds`` spent on their own part; the rest they waited for the
     slowest worker or for the hand-off (None when no worker answered)."""
+    dropped_envs: int = 0
+    """Envs whose steps of this update were dropped because their worker failed and was restarted."""
 
 
 # Settings a resumed run may change: how far it goes and where it runs, the curricula (which starts and
@@ -284,6 +286,7 @@ class Trainer:
         log.collect_seconds = sum(c.wall_seconds for c in chunks)
         busy = sum(float(np.mean(c.worker_seconds)) for c in chunks if c.worker_seconds)
         log.worker_busy = busy / log.collect_seconds if log.collect_seconds > 0 and busy > 0 else None
+        log.dropped_envs = sum(c.dropped for c in chunks)
         return log
 
     def _summarise(self, chunks, loss: LossStats, transitions: int, steps_per_s: float, seconds: float) -> UpdateLog:
@@ -335,6 +338,7 @@ class Trainer:
             record = {"update": log.update, "env_steps": log.env_steps, "steps_per_s": log.steps_per_s,
                       "seconds": log.seconds, "learn_seconds": log.learn_seconds,
                       "collect_seconds": log.collect_seconds, "worker_busy": log.worker_busy,
+                      "dropped_envs": log.dropped_envs,
                       "mean_return": log.mean_return, "episodes": log.episodes, "loss": vars(log.loss),
                       "term_returns": log.term_returns, "metrics": log.metrics, "style_metrics": log.style_metrics,
                       "opponents": log.opponents, "learner_rating": log.learner_rating,

@@ -218,3 +218,40 @@ def test_episode_end_reports_each_teams_metrics():
     with pytest.raises(ValueError, match="episode is over"):
         env.step({})
     env.close()
+
+
+@pytest.mark.parametrize("module, agent", [(grf_two_player_v0, "team_0_player_1"), (grf_5v5_v0, "team_1_player_2")])
+def test_a_sent_off_player_ends_the_episode_with_the_last_observation(module, agent):
+    # gfootball answers a red card to an agent's player by leaving that agent controlling nobody (player -1;
+    # seen with the single-player teacher sliding into the defender until its second yellow). The engine
+    # steps for real; the send-off is written into the observation it returns.
+    env = module.parallel_env()
+    obs, _ = env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        obs, *_ = env.step(_legal(obs, rng))
+    team, slot = agent.rsplit("_player_", 1)
+    side = "left" if env.team_side(team) == "left" else "right"
+    real_step = env._engine.step
+
+    def step_with_red_card(left, right):
+        raw = dict(real_step(left, right))
+        controlled = np.array(raw[f"{side}_agent_controlled_player"])
+        controlled[int(slot)] = -1
+        raw[f"{side}_agent_controlled_player"] = controlled
+        return raw
+
+    env._engine.step = step_with_red_card
+    before = obs
+    obs, rewards, terminations, truncations, infos = env.step(_legal(obs, rng))
+    assert all(terminations.values()) and not any(truncations.values()) and env.agents == []
+    assert infos[agent]["sent_off"] is True
+    assert sum(info.get("sent_off", False) for info in infos.values()) == 1
+    assert "episode_metrics" in infos[agent]
+    for name, observation in obs.items():  # still the shape the policy reads
+        assert observation["observation"].shape == before[name]["observation"].shape
+        np.testing.assert_array_equal(observation["observation"], before[name]["observation"])
+    assert set(rewards) == set(env.possible_agents)
+    with pytest.raises(ValueError, match="episode is over"):
+        env.step({})
+    env.close()

@@ -124,6 +124,7 @@ def test_an_update_logs_how_long_the_workers_were_busy_while_it_collected(tmp_pa
     assert 0.0 < log.worker_busy <= 1.0  # one worker: it waited only for the hand-off
     record = json.loads((tmp_path / "run" / "progress.jsonl").read_text().splitlines()[0])
     assert record["collect_seconds"] == log.collect_seconds and record["worker_busy"] == log.worker_busy
+    assert log.dropped_envs == record["dropped_envs"] == 0  # no worker failed
 
 
 def _collector(timeout=60.0):

@@ -172,6 +172,11 @@ class Engine:
             self.done = True
         return observation
 
+    def end(self) -> None:
+        """End the episode now (the env's own rule: an agent's player was sent off)."""
+        self._game.state = self._game_done
+        self.done = True
+
     def _unstall(self, actions: list[int], stalled: int, observation: RawObservation) -> list[int]:
         """Force a restart that agents hold up: everyone short-passes once, then the taker walks sideways."""
         if stalled == STALL_STEPS:

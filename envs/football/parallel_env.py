@@ -256,9 +256,15 @@ class FootballStyleEnv(ParallelEnv):
         for team, side in enumerate(self._team_side[:len(self.teams)]):
             side_actions[side] = chosen[self._team_slice[team]]
         raw = self._engine.step(side_actions[0], side_actions[1])
-        done = self._engine.done
-
         views = [team_view(raw, 0), team_view(raw, 1)]
+        # A sent-off player leaves its agent controlling nobody (gfootball: controlled player -1), with no
+        # observation to give it: the episode ends there for everyone.
+        sent_off = [agent for team in range(len(self.teams)) for agent, player in
+                    zip(self.possible_agents[self._team_slice[team]], views[self._team_side[team]].controlled)
+                    if player < 0]
+        if sent_off:
+            self._engine.end()
+        done = self._engine.done
         self._views = views
         if self._renderer is not None:
             self._renderer.observe(FootballFrame.from_raw(raw, self._engine.steps))
@@ -268,7 +274,8 @@ class FootballStyleEnv(ParallelEnv):
         for stats, events in zip(self._stats, team_events):
             stats.update(events)
 
-        observations = self._observe(views)
+        # The final observation of a send-off is the last one the agents had.
+        observations = self._observe(views) if not sent_off else self._observations
         rewards, infos = {}, {}
         for team_index, team in enumerate(self.teams):
             values = self.rewards.values(team_events[team_index])
@@ -283,6 +290,8 @@ class FootballStyleEnv(ParallelEnv):
                 }
         for agent, action in replaced.items():
             infos[agent]["replaced_action"] = action
+        for agent in sent_off:
+            infos[agent]["sent_off"] = True
         if done:
             metrics = {team: self._stats[i].metrics() for i, team in enumerate(("team_0", "team_1"))}
             for agent in infos:
@@ -325,7 +334,7 @@ class FootballStyleEnv(ParallelEnv):
         return chosen, replaced
 
     def _observe(self, views) -> dict[str, dict[str, np.ndarray]]:
-        observations = {}
+        self._observations = observations = {}
         for team_index in range(len(self.teams)):
             features, masks = self._encoder.encode(views[self._team_side[team_index]])
             rows = self._team_slice[team_index]
