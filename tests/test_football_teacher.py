@@ -73,13 +73,21 @@ def test_a_carrier_asked_for_a_goal_area_shot_heads_for_goal_and_shoots_only_ins
 
 def test_a_penalty_area_shot_is_taken_in_the_box_before_the_goal_area():
     style = {"shot_penalty_area": 1}
+    facing = _sticky(RIGHT_BIT)
     assert _act(style, me=(0.5, 0.0), opponent=(-0.5, 0.3)) == "right"
-    assert _act(style, me=(0.75, 0.0), opponent=(-0.5, 0.3), sticky=_sticky(RIGHT_BIT)) == "shot"
-    assert _act(style, me=(0.93, 0.0), opponent=(-0.5, 0.3), sticky=_sticky(RIGHT_BIT)) != "shot"
+    assert _act(style, me=(0.84, 0.0), opponent=(-0.5, 0.3), sticky=facing) == "shot"
+    assert _act(style, me=(0.93, 0.0), opponent=(-0.5, 0.3), sticky=facing) != "shot"
+
+
+def test_from_the_edge_of_the_box_the_carrier_shoots_only_when_an_opponent_is_about_to_reach_it():
+    style = {"shot_penalty_area": 1}
+    facing = _sticky(RIGHT_BIT)
+    assert _act(style, me=(0.72, 0.0), opponent=(-0.5, 0.3), sticky=facing) == "right"  # on, nearer the goal
+    assert _act(style, me=(0.72, 0.0), opponent=(0.74, 0.02), sticky=facing) == "shot"
 
 
 def test_after_pressing_shot_the_button_is_released_while_the_kick_plays_out():
-    raw = raw_observation(left=[(-1.0, 0.0), (0.75, 0.0)], right=[(1.0, 0.0), (-0.5, 0.3)], ball=(0.75, 0.0, 0.1),
+    raw = raw_observation(left=[(-1.0, 0.0), (0.84, 0.0)], right=[(1.0, 0.0), (-0.5, 0.3)], ball=(0.84, 0.0, 0.1),
                           owned_team=0, owned_player=1, left_sticky=[_sticky(RIGHT_BIT)])
     player, pitch = StylePlayer(), _Pitch(raw, {"shot_penalty_area": 1})
     names = [ACTION_NAMES[player.act(pitch)] for _ in range(1 + player.settings.shot_release_steps)]

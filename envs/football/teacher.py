@@ -55,12 +55,16 @@ AREA_Y_TARGETS = {"left": -0.27, "centre": 0.0, "right": 0.27}
 class PlayerSettings:
     """Distances in pitch units (x: 52.5 m per unit, y: 81 m per unit)."""
 
-    goal_area_aims: tuple[tuple[float, float], ...] = ((0.93, -0.08), (0.93, 0.0), (0.93, 0.08))
-    """Where the carrier may head for a goal-area shot (inside the goal area, x >= 0.895)."""
-    penalty_area_aims: tuple[tuple[float, float], ...] = ((0.74, -0.18), (0.76, 0.0), (0.74, 0.18))
+    goal_area_aims: tuple[tuple[float, float], ...] = ((0.92, -0.04), (0.92, 0.0), (0.92, 0.04))
+    """Where the carrier may head for a goal-area shot (inside the goal area, x >= 0.895, |y| <= 0.113)."""
+    penalty_area_aims: tuple[tuple[float, float], ...] = ((0.84, -0.07), (0.85, 0.0), (0.84, 0.07))
     """Where it may head for a penalty-area shot (outside the goal area, inside the box)."""
     zone_margin: float = 0.005
-    """How far inside the asked zone the carrier must be to shoot."""
+    """How far inside the asked zone the carrier must be to shoot..."""
+    penalty_shot_x: float = 0.8
+    """...and, in the penalty area, how far up (a shot from its edge rarely beats the keeper)..."""
+    pressed_distance: float = 0.04
+    """...unless an opponent is nearer than this: then it shoots from anywhere in the zone."""
     hold_radius: float = 0.04
     """Near the area's middle the carrier circles within this distance rather than stopping."""
     shot_release_steps: int = 3
@@ -199,7 +203,8 @@ class StylePlayer:
             return A_RELEASE_DRIBBLE
 
         if zone is not None:
-            if self._inside(zone, x, y):
+            if self._inside(zone, x, y) and (zone != "penalty_area" or x >= s.penalty_shot_x
+                                             or self._nearest_opponent(view, x, y) < s.pressed_distance):
                 # Face the goal, then press shot for one step: gfootball kicks on the button's release.
                 at_goal = direction_action(1.0 - x, -y)
                 if not sticky[at_goal - 1]:  # sticky bits 0-7 are direction actions 1-8
@@ -260,6 +265,10 @@ class StylePlayer:
         if self._aim_index is None or self._aim_index >= len(points) or leads[best] > leads[self._aim_index] + 0.05:
             self._aim_index = best
         return points[self._aim_index]
+
+    @staticmethod
+    def _nearest_opponent(view, x: float, y: float) -> float:
+        return min((math.hypot(x - float(ox), y - float(oy)) for ox, oy in view.opp_pos), default=math.inf)
 
     def _inside(self, zone: str, x: float, y: float) -> bool:
         m = self.settings.zone_margin
