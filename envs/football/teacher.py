@@ -8,7 +8,9 @@ single-player scenario from the env's latest :class:`~envs.football.team_view.Te
   (the goal area, or the penalty area outside it), picking the point of the zone
   it reaches furthest ahead of the defender and steering clear of where the
   defender can get to, then face the goal and press shot for one step
-  (gfootball kicks when the button is released).
+  (gfootball kicks when the button is released); in the penalty area it
+  shoots only from ``penalty_shot_x`` on, unless an opponent is about to
+  reach it.
 * **Area X / Area Y** with a Move Type: win the ball, carry it to the middle of
   the asked third and channel, and circle there; with no area asked in a group,
   the player keeps its coordinate in it.
