@@ -24,6 +24,7 @@ import argparse
 import sys
 from dataclasses import dataclass, fields
 from pathlib import Path
+
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))

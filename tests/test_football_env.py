@@ -231,7 +231,7 @@ def test_a_sent_off_player_ends_the_episode_with_the_last_observation(module, ag
     for _ in range(5):
         obs, *_ = env.step(_legal(obs, rng))
     team, slot = agent.rsplit("_player_", 1)
-    side = "left" if env.team_side(team) == "left" else "right"
+    side = env.team_side(team)
     real_step = env._engine.step
 
     def step_with_red_card(left, right):
