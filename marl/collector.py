@@ -3,7 +3,9 @@
 A :class:`Collector` starts ``num_workers`` workers (:mod:`marl.workers`, or
 Ray actors with ``backend="ray"``), each holding an
 :class:`~marl.envgroup.EnvGroup` of ``envs_per_worker`` envs, and asks each for
-a chunk of ``trajectory_length`` steps per update.
+a chunk of ``trajectory_length`` steps per update: :meth:`Collector.dispatch`
+hands out the work and returns, :meth:`Collector.gather` waits for it, so the
+learner can update while the workers step (``rollout.overlap``).
 
 A worker that dies, or takes more than ``step_timeout_s`` per step of a chunk, is replaced by
 a new process with fresh episodes; its chunk is dropped, with a warning, and
@@ -39,6 +41,18 @@ class Chunk:
     """From sending the work to the last worker's answer."""
     worker_seconds: list[float] = field(default_factory=list)
     """Each answering worker's own time for its part (the rest of ``wall_seconds`` it waited)."""
+    wait_seconds: float = 0.0
+    """The part of ``wall_seconds`` the learner spent in :meth:`Collector.gather`, waiting for the answers."""
+    version: int = 0
+    """The learner's update count when the chunk was dispatched: the weights that acted had that many updates."""
+
+
+@dataclass
+class _InFlight:
+    started: float
+    failed: dict[int, Exception]
+    version: int
+    length: int
 
 
 
@@ -76,6 +90,7 @@ class Collector:
         self._sent_snapshots: list[set[str]] = [set() for _ in range(self._n_workers)]
         self.opponents: list[str] = [SELF] * self.num_envs  # who plays team_1 in each env's current episode
         self.pending: list[str] = [SELF] * self.num_envs  # ... and in its next one
+        self._in_flight: _InFlight | None = None
 
     def _spawn(self, worker: int):
         args = (self.scenario, self.envs_per_worker, self.env_kwargs, self.seed, worker * self.envs_per_worker)
@@ -92,6 +107,8 @@ class Collector:
 
     def start(self, boundary: int, opponents: list[str], pending: list[str]) -> None:
         """Start fresh episodes in every env (at a checkpoint boundary)."""
+        if self._in_flight is not None:
+            raise RuntimeError("a chunk is in flight; gather() it before starting fresh episodes")
         self.boundary = boundary
         self.opponents, self.pending = list(opponents), list(pending)
         for worker in range(self._n_workers):
@@ -126,12 +143,31 @@ class Collector:
         ``snapshots`` are the past opponents by name; ``next_opponent()`` draws the
         opponent of a new episode (the first two new episodes of each env in the chunk
         draw from it; 5v5 episodes last 3,000 steps, so later ones do not occur).
+        The same as :meth:`dispatch` then :meth:`gather`.
+        """
+        self.dispatch(net, length, gamma, lam, sample_seed, snapshots, next_opponent, version, style_weights)
+        return self.gather(snapshots)
+
+    @property
+    def in_flight(self) -> bool:
+        """Work has been handed to the workers and not gathered yet."""
+        return self._in_flight is not None
+
+    def dispatch(self, net: StyleActorCritic, length: int, gamma: float, lam: float, sample_seed: int,
+                 snapshots: Mapping[str, dict], next_opponent: Callable[[], str], version: int = 0,
+                 style_weights: dict[str, float] | None = None) -> None:
+        """Hand every worker its part of a chunk (see :meth:`collect`) and return at once.
+
+        The weights are copied as they are now: the learner may update ``net`` while
+        the workers step (``rollout.overlap``). :meth:`gather` waits for the answers.
         """
         from marl.checkpoint import network_meta
 
+        if self._in_flight is not None:
+            raise RuntimeError("a chunk is already in flight; gather() it before dispatching another")
         meta = network_meta(net, self.scenario, net.config, self.state_dim, self.env_version)
         upcoming = [[next_opponent() for _ in range(2)] for _ in range(self.num_envs)]
-        weights = net.state_dict()
+        weights = net.state_dict()  # a pipe or Ray copies it at send; a local worker steps at once
         started = time.perf_counter()
         failed: dict[int, Exception] = {}
         for worker in range(self._n_workers):
@@ -148,16 +184,29 @@ class Collector:
                 failed[worker] = error
                 continue
             self._sent_snapshots[worker] = needed
+        self._in_flight = _InFlight(started, failed, version, length)
+
+    def gather(self, snapshots: Mapping[str, dict]) -> Chunk:
+        """The chunk of the last :meth:`dispatch`, once every worker has answered (or failed and been replaced).
+
+        ``snapshots``: the opponent pool as it is now (a replaced worker's envs are only
+        given opponents still in it).
+        """
+        if self._in_flight is None:
+            raise RuntimeError("nothing in flight; dispatch() a chunk first")
+        flight, self._in_flight = self._in_flight, None
+        waited = time.perf_counter()
+        failed = flight.failed
         parts: list[ChunkPart] = []
         for worker in range(self._n_workers):
             if worker in failed:
                 continue
             try:
-                part = self.workers[worker].receive(self.step_timeout_s * length)
+                part = self.workers[worker].receive(self.step_timeout_s * flight.length)
             except WorkerFailure as error:
                 failed[worker] = error
                 continue
-            self._sent_version[worker] = version
+            self._sent_version[worker] = flight.version
             for offset, env in enumerate(self._envs_of(worker)):
                 self.opponents[env], self.pending[env] = part.opponents[offset], part.pending[offset]
             parts.append(part)
@@ -172,8 +221,11 @@ class Collector:
         chunk = Chunk(batch=_batch_of([p.arrays for p in parts]), dropped=len(failed) * self.envs_per_worker)
         chunk.episodes = [episode for part in parts for episode in part.episodes]
         chunk.agent_steps = len(chunk.batch)
-        chunk.wall_seconds = time.perf_counter() - started
+        end = time.perf_counter()
+        chunk.wall_seconds = end - flight.started
+        chunk.wait_seconds = end - waited
         chunk.worker_seconds = [part.seconds for part in parts]
+        chunk.version = flight.version
         return chunk
 
     def _evicted(self, snapshots: Mapping[str, dict]) -> set[str]:
@@ -181,8 +233,13 @@ class Collector:
                 if name != SELF and not name.startswith("builtin") and name not in snapshots}
 
     def close(self) -> None:
+        """Stop the workers; a chunk still in flight is dropped (its workers are stopped without waiting)."""
+        busy, self._in_flight = self._in_flight is not None, None
         for worker in self.workers:
-            worker.close()
+            if busy and isinstance(worker, ProcessWorker):
+                worker.close(wait_s=0.0)
+            else:
+                worker.close()
 
 
 def _batch_of(parts: list[dict]) -> Batch:

@@ -128,6 +128,10 @@ class RolloutConfig:
     """Where workers run: "local" (processes on this machine) or "ray" (Ray actors)."""
     ray_address: str = ""
     """Ray cluster to join with the ray backend ("auto", "ray://head:10001"); empty starts a local Ray."""
+    overlap: bool = False
+    """Collect each update's chunk while the learner runs the previous update: the workers never wait for the
+    learner, and each batch is acted by the weights of one update before those it trains (PPO's ratio is taken
+    against the policy that acted; docs/training.md, "Overlapped collection")."""
     restart_at_checkpoint: bool = False
     """Start fresh episodes in every env at each checkpoint, so that a resumed run is step for step the one that
     was never stopped. Off by default: episodes run on across checkpoints (a 5v5 match is 3,000 steps), and a

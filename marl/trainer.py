@@ -12,6 +12,10 @@ a boundary too, and a run resumed from one is step for step the one that
 was never stopped (tested). An interruption before any update finished
 since the last checkpoint keeps that checkpoint. A resume keeps the stored
 settings except ``RESUMABLE_CHANGES`` and refuses any other change.
+
+With ``rollout.overlap`` the workers collect the next update's first chunk
+while the learner runs this one (never across a restart boundary, nor past
+the last update), so each batch is acted by weights one update old.
 """
 
 from __future__ import annotations
@@ -59,12 +63,17 @@ class UpdateLog:
     learner_rating: float | None = None
     """The learner's Elo-style rating against its pool (self-play only)."""
     learn_seconds: float = 0.0
-    """The part of ``seconds`` spent in the PPO update (the workers wait meanwhile)."""
+    """The part of ``seconds`` spent in the PPO update (the workers wait meanwhile, unless ``rollout.overlap``)."""
     advantage_shares: dict[str, float] = field(default_factory=dict)
     """Per-term critic: each term's share of the policy advantage's variance over the batch
     (:func:`marl.ppo.advantage_shares`)."""
     collect_seconds: float = 0.0
-    """The part of ``seconds`` spent collecting: from handing work to the workers to the last answer."""
+    """Time spent collecting: from handing work to the workers to the last answer (with ``rollout.overlap``
+    it began during the update before)."""
+    wait_seconds: float = 0.0
+    """The part of ``seconds`` the learner waited for the workers' answers."""
+    behaviour_lag: float = 0.0
+    """Updates between the weights that acted the batch and those it trained (0; 1 with ``rollout.overlap``)."""
     worker_busy: float | None = None
     """The workers' mean share of ``collect_seconds`` spent on their own part; the rest they waited for the
     slowest worker or for the hand-off (None when no worker answered)."""
@@ -72,10 +81,10 @@ class UpdateLog:
     """Envs whose steps of this update were dropped because their worker failed and was restarted."""
 
 
-# Settings a resumed run may change: how far it goes and where it runs, the curricula (which starts and
+# Settings a resumed run may change: how far it goes, where and how it collects, the curricula (which starts and
 # how much traffic), and how the policy's advantage weighs the critic's terms (the networks stay the same).
 RESUMABLE_CHANGES = ("updates", "log_every", "torch_threads", "rollout.step_timeout_s", "rollout.backend",
-                     "rollout.ray_address",
+                     "rollout.ray_address", "rollout.overlap",
                      "styles.attack_start_share", "styles.traffic_vehicles", "styles.empty_road",
                      "critic.advantage_norm", "critic.advantage_power")
 
@@ -253,18 +262,39 @@ class Trainer:
         self.save()
         return self.history
 
+    def _dispatch(self) -> None:
+        """Hand the workers the next chunk, acted by the weights as they are now."""
+        config = self.config
+        self.collector.dispatch(self.net, config.rollout.trajectory_length, config.ppo.gamma, config.ppo.gae_lambda,
+                                int(self.rng.integers(2**31)), self.pool.snapshots,
+                                lambda: self.pool.sample(self.rng), version=self.update,
+                                style_weights=None if self.lags is None else self.lags.weights())
+
+    def _run_ahead(self) -> bool:
+        """With ``rollout.overlap``: whether the next update's first chunk may be collected during this update.
+
+        Not past the run's last update, nor across a boundary where the envs start fresh episodes
+        (``restart_at_checkpoint``): a run resumed there then repeats the one never stopped.
+        """
+        config = self.config
+        after = self.update + 1  # the update count once this one is done
+        if not config.rollout.overlap or after >= config.updates:
+            return False
+        return not (config.rollout.restart_at_checkpoint and after % config.checkpoint_every == 0)
+
     def _one_update(self) -> UpdateLog:
         config = self.config
         start = time.perf_counter()
         chunks, transitions, env_steps = [], 0, 0
         while transitions < config.rollout.batch_size:
-            chunk = self.collector.collect(self.net, config.rollout.trajectory_length, config.ppo.gamma,
-                                           config.ppo.gae_lambda, int(self.rng.integers(2**31)), self.pool.snapshots,
-                                           lambda: self.pool.sample(self.rng), version=self.update,
-                                           style_weights=None if self.lags is None else self.lags.weights())
+            if not self.collector.in_flight:
+                self._dispatch()
+            chunk = self.collector.gather(self.pool.snapshots)
             chunks.append(chunk)
             transitions += chunk.agent_steps
             env_steps += config.rollout.trajectory_length * self.collector.num_envs
+            if transitions >= config.rollout.batch_size and self._run_ahead():
+                self._dispatch()  # the next update's first chunk is stepped while this one learns
         batch = Batch.concat([c.batch for c in chunks if len(c.batch)])
         if self.net.value_norm and len(batch):
             self.net.update_value_norm(batch.returns)
@@ -284,6 +314,8 @@ class Trainer:
             shares = advantage_shares(batch.advantages, config.critic.advantage_norm, config.critic.advantage_power)
             log.advantage_shares = {name: float(x) for name, x in zip(self.net.value_terms, shares)}
         log.collect_seconds = sum(c.wall_seconds for c in chunks)
+        log.wait_seconds = sum(c.wait_seconds for c in chunks)
+        log.behaviour_lag = float(np.mean([self.update - 1 - c.version for c in chunks]))
         busy = sum(float(np.mean(c.worker_seconds)) for c in chunks if c.worker_seconds)
         log.worker_busy = busy / log.collect_seconds if log.collect_seconds > 0 and busy > 0 else None
         log.dropped_envs = sum(c.dropped for c in chunks)
@@ -337,7 +369,8 @@ class Trainer:
         with (self.run_dir / "progress.jsonl").open("a") as file:
             record = {"update": log.update, "env_steps": log.env_steps, "steps_per_s": log.steps_per_s,
                       "seconds": log.seconds, "learn_seconds": log.learn_seconds,
-                      "collect_seconds": log.collect_seconds, "worker_busy": log.worker_busy,
+                      "collect_seconds": log.collect_seconds, "wait_seconds": log.wait_seconds,
+                      "behaviour_lag": log.behaviour_lag, "worker_busy": log.worker_busy,
                       "dropped_envs": log.dropped_envs,
                       "mean_return": log.mean_return, "episodes": log.episodes, "loss": vars(log.loss),
                       "term_returns": log.term_returns, "metrics": log.metrics, "style_metrics": log.style_metrics,

@@ -100,12 +100,13 @@ class ProcessWorker:
         self.send(command, *payload)
         return self.receive(timeout)
 
-    def close(self) -> None:
+    def close(self, wait_s: float = 5.0) -> None:
+        """Ask the child to stop; kill it if it has not within ``wait_s`` (0: a busy child is killed at once)."""
         try:
             self._conn.send(("close", ()))
         except (BrokenPipeError, ConnectionError, OSError):
             pass
-        self.process.join(timeout=5)
+        self.process.join(timeout=wait_s)
         if self.process.is_alive():
             self.process.kill()
             self.process.join(timeout=5)

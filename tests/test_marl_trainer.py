@@ -164,6 +164,53 @@ def test_a_failed_worker_is_restarted_and_its_partial_trajectory_dropped(failure
         collector.close()
 
 
+@pytest.mark.parametrize("restart, in_flight, lags", [
+    (True, [True, False, True, False, False], [0, 1, 0, 1, 0]),  # not across the boundaries after updates 2 and 4
+    (False, [True, True, True, True, False], [0, 1, 1, 1, 1]),
+])
+def test_overlapped_collection_steps_the_next_chunk_while_the_learner_updates(tmp_path, monkeypatch, restart,
+                                                                              in_flight, lags):
+    """rollout.overlap: the next update's chunk is in the worker's hands during each PPO update but the last
+    (and those before a restart boundary), so every other batch was acted by the weights one update old."""
+    import marl.trainer as trainer_module
+
+    seen = []
+    update = trainer_module.ppo_update
+
+    def recording_update(*args, **kwargs):
+        seen.append(trainer.collector.in_flight)
+        return update(*args, **kwargs)
+
+    monkeypatch.setattr(trainer_module, "ppo_update", recording_update)
+    config = TrainConfig.for_scenario("grf-single-player", **{
+        **SMALL, "rollout.restart_at_checkpoint": restart, "updates": 5, "checkpoint_every": 2,
+        "rollout.num_workers": 1, "rollout.trajectory_length": 64, "rollout.overlap": True})  # one chunk a batch
+    trainer = Trainer(config, tmp_path, tensorboard=False)
+    try:
+        history = trainer.run(progress=False)
+    finally:
+        trainer.close()
+    assert seen == in_flight
+    assert [h.behaviour_lag for h in history] == lags
+    assert all(h.agent_steps >= 128 for h in history) and trainer.env_steps == 5 * 128
+
+
+def test_a_collector_closed_with_a_chunk_in_flight_stops_its_workers():
+    collector = _collector()
+    processes = [worker.process for worker in collector.workers]
+    try:
+        net = _net(collector)
+        collector.start(0, ["self", "self"], ["self", "self"])
+        collector.dispatch(net, 2000, 0.99, 0.95, 0, {}, lambda: "self")
+        with pytest.raises(RuntimeError, match="already in flight"):
+            collector.dispatch(net, 16, 0.99, 0.95, 0, {}, lambda: "self")
+        with pytest.raises(RuntimeError, match="in flight"):
+            collector.start(0, ["self", "self"], ["self", "self"])
+    finally:
+        collector.close()
+    assert not any(process.is_alive() for process in processes)
+
+
 def test_cli_trains_writes_a_loadable_policy_and_resumes(tmp_path):
     run_dir = tmp_path / "run"
     args = ["train", "--scenario", "grf-two-player", "--run-dir", str(run_dir), "--no-progress", "--updates", "1",
@@ -257,22 +304,26 @@ def short_5v5_matches(monkeypatch):
     monkeypatch.setattr(episode_plan(FIVE_V_FIVE), "scenario", dataclasses.replace(FIVE_V_FIVE, game_duration=24))
 
 
-def test_5v5_resumed_from_a_sigint_checkpoint_equals_the_uninterrupted_run(tmp_path, short_5v5_matches):
-    """Self-play with its pool: a real SIGINT during update 3 keeps update 2's checkpoint, and the resumed run ends where the whole one does."""
-    whole, _ = _train_5v5(tmp_path / "whole", updates=4)
+@pytest.mark.parametrize("overlap", [False, True])
+def test_5v5_resumed_from_a_sigint_checkpoint_equals_the_uninterrupted_run(tmp_path, short_5v5_matches, overlap):
+    """Self-play with its pool: a real SIGINT during update 3 keeps update 2's checkpoint, and the resumed run ends where the whole one does.
+
+    With overlapped collection too: it never runs ahead across a restart boundary.
+    """
+    whole, _ = _train_5v5(tmp_path / "whole", updates=4, overlap=overlap)
     # The pool, its snapshots and the finished games against them are part of the state.
     assert len(whole.pool.snapshots) == 2 and sum(r.games for r in whole.pool.records.values()) >= 4
 
-    config = TrainConfig.for_scenario("grf-5v5", **FIVE_SMALL, updates=4)
+    config = TrainConfig.for_scenario("grf-5v5", **FIVE_SMALL, updates=4, **{"rollout.overlap": overlap})
     trainer = Trainer(config, tmp_path / "split", tensorboard=False)
-    collect = trainer.collector.collect
+    dispatch = trainer.collector.dispatch
 
-    def interrupted_collect(*args, **kwargs):
+    def interrupted_dispatch(*args, **kwargs):
         if trainer.update == 2:  # update 3 is being collected: the user presses Ctrl-C
             signal.raise_signal(signal.SIGINT)
-        return collect(*args, **kwargs)
+        return dispatch(*args, **kwargs)
 
-    trainer.collector.collect = interrupted_collect
+    trainer.collector.dispatch = interrupted_dispatch
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         with pytest.raises(KeyboardInterrupt):
@@ -281,13 +332,13 @@ def test_5v5_resumed_from_a_sigint_checkpoint_equals_the_uninterrupted_run(tmp_p
         signal.signal(signal.SIGINT, previous)
         trainer.close()
     assert torch.load(tmp_path / "split" / "checkpoint.pt", weights_only=False)["update"] == 2
-    resumed, _ = _train_5v5(tmp_path / "split", updates=4, resume=True)
+    resumed, _ = _train_5v5(tmp_path / "split", updates=4, resume=True, overlap=overlap)
     _assert_same_state(whole, resumed)
 
 
-def _train_5v5(run_dir, updates, resume=False):
-    trainer = Trainer(TrainConfig.for_scenario("grf-5v5", **FIVE_SMALL, updates=updates), run_dir, resume=resume,
-                      tensorboard=False)
+def _train_5v5(run_dir, updates, resume=False, overlap=False):
+    config = TrainConfig.for_scenario("grf-5v5", **FIVE_SMALL, updates=updates, **{"rollout.overlap": overlap})
+    trainer = Trainer(config, run_dir, resume=resume, tensorboard=False)
     try:
         history = trainer.run(progress=False)
     finally:
