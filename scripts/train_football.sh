@@ -19,10 +19,11 @@
 # lies between sum and per_term (docs/training.md, "Per-term critic").
 # ENV_VERSION=0 gives the recipe of the v0 policies (gamma 0.99, entropy 0.01, scalar critic).
 # The small v1 recipes run 8 envs per worker (ENVS=8: one forward pass acts for 8 envs, which measured
-# 0.16 ms of acting per env step against 0.47 ms with 2), and the workers collect the next batch while the
-# learner runs the PPO update (OVERLAP=true, --rollout.overlap: each batch is acted by the weights of the
-# update before; docs/training.md, "Overlapped collection") with 1 torch thread (THREADS=1: with 2 it
-# contends with the workers for the 2 cores). OVERLAP=false THREADS=2 is the recipe before 2026-12-21.
+# 0.16 ms of acting per env step against 0.47 ms with 2). In the v1 recipes (5v5 included) the workers
+# collect the next batch while the learner runs the PPO update (OVERLAP=true, --rollout.overlap: each batch
+# is acted by the weights of the update before; docs/training.md, "Overlapped collection") with 1 torch
+# thread (THREADS=1: with 2 it contends with the workers for the 2 cores); OVERLAP=false THREADS=2 is the
+# recipe before 2026-12-21.
 # Resume the 2026-12-15/17 v1 runs with ENVS=2 (docs/training.md).
 # 5v5 v1 (the lead-change win term, docs/football.md) trains with gamma 0.999, the per-term critic and half
 # of the episodes on evaluation-like styles, in self-play against a snapshot pool and the built-in AI
@@ -31,10 +32,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 SCENARIO="${SCENARIO:?set SCENARIO to grf-single-player, grf-two-player or grf-5v5}"
 VERSION="${ENV_VERSION:-1}"
-if [ "$VERSION" != 0 ] && [ "$SCENARIO" != grf-5v5 ]; then
-  DEFAULT_ENVS=8; DEFAULT_OVERLAP=true; DEFAULT_THREADS=1
-else
-  DEFAULT_ENVS=2; DEFAULT_OVERLAP=false; DEFAULT_THREADS=2
+if [ "$VERSION" = 0 ]; then DEFAULT_ENVS=2; DEFAULT_OVERLAP=false; DEFAULT_THREADS=2
+elif [ "$SCENARIO" = grf-5v5 ]; then DEFAULT_ENVS=2; DEFAULT_OVERLAP=true; DEFAULT_THREADS=1
+else DEFAULT_ENVS=8; DEFAULT_OVERLAP=true; DEFAULT_THREADS=1
 fi
 # The v0 policies are in checkpoints/<scenario>-v0 once a later one ships (single-player), else in
 # checkpoints/<scenario>; a v1 run trains in runs/<scenario>-v1 until it ships.
