@@ -89,6 +89,26 @@ def test_resume_refuses_a_changed_setting_with_a_sentence_naming_it(tmp_path, ca
     assert "rollout.batch_size was 128, now 256" in capsys.readouterr().err
 
 
+def test_a_resume_may_change_which_styles_new_episodes_draw(tmp_path, capsys):
+    """The style-sampling shares are curricula: a resume may change them (the adaptive share then starts its
+    success record afresh), and the workers draw with the new shares."""
+    _train(tmp_path, updates=1)
+    changed = TrainConfig.for_scenario("grf-single-player", **SMALL, **{
+        "updates": 2, "checkpoint_every": 2, "rollout.num_workers": 0,
+        "styles.eval_share": 0.25, "styles.adaptive_share": 0.5})
+    trainer = Trainer(changed, tmp_path, resume=True, tensorboard=False)
+    try:
+        assert trainer.lags is not None and trainer.update == 1
+        group = trainer.collector.workers[0].group
+        assert (group.eval_share, group.adaptive_share) == (0.25, 0.5)
+        trainer.run(progress=False)
+    finally:
+        trainer.close()
+    err = capsys.readouterr().err
+    assert "--resume: styles.eval_share was 0.0, now 0.25" in err
+    assert "--resume: styles.adaptive_share was 0.0, now 0.5" in err
+
+
 def test_resume_needs_a_checkpoint(tmp_path):
     config = TrainConfig.for_scenario("grf-single-player", **SMALL)
     with pytest.raises(ValueError, match="no checkpoint.pt"):
