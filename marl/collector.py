@@ -236,10 +236,7 @@ class Collector:
         """Stop the workers; a chunk still in flight is dropped (its workers are stopped without waiting)."""
         busy, self._in_flight = self._in_flight is not None, None
         for worker in self.workers:
-            if busy and isinstance(worker, ProcessWorker):
-                worker.close(wait_s=0.0)
-            else:
-                worker.close()
+            worker.close(wait_s=0.0 if busy else 5.0)
 
 
 def _batch_of(parts: list[dict]) -> Batch:

@@ -117,7 +117,8 @@ class RayWorker:
             pass
         self.recover()
 
-    def close(self) -> None:
+    def close(self, wait_s: float = 5.0) -> None:
+        """Kill the actor at once (``wait_s``: unused, the same signature as ``ProcessWorker.close``)."""
         try:
             self._ray.kill(self.actor, no_restart=True)
         except Exception:  # already gone

@@ -58,7 +58,8 @@ class LocalWorker:
         self.send(command, *payload)
         return self.receive(timeout)
 
-    def close(self) -> None:
+    def close(self, wait_s: float = 5.0) -> None:
+        """Close the envs (``wait_s``: unused, the same signature as :meth:`ProcessWorker.close`)."""
         self.group.close()
 
 
