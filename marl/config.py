@@ -87,6 +87,9 @@ class StyleSamplingConfig:
     attack_start_share: float = 0.0
     """Football curriculum: share of shot-style episodes that start with the ball in the attacking part of the
     pitch (the env's ``attack_start_share``); lower it on resume to anneal to the paper's starts (0)."""
+    pass_start_share: float = 0.0
+    """Football curriculum: share of pass-style episodes that start with our other players a short pass from
+    the first (the env's ``pass_start_share``); lower it on resume to anneal to the paper's starts (0)."""
     traffic_vehicles: int = 0
     """Highway curriculum: other vehicles on the road in training episodes (the env's ``vehicles_count``);
     0 keeps the env's own (50, the paper's). Raise it on resume to anneal to the evaluation traffic."""
@@ -228,6 +231,11 @@ class TrainConfig:
                              "(paper D.1); use styles.eval_share")
         if not 0.0 <= self.styles.attack_start_share <= 1.0:
             raise ValueError(f"styles.attack_start_share must lie in [0, 1], got {self.styles.attack_start_share}")
+        if not 0.0 <= self.styles.pass_start_share <= 1.0:
+            raise ValueError(f"styles.pass_start_share must lie in [0, 1], got {self.styles.pass_start_share}")
+        if self.styles.pass_start_share > 0.0 and "pass" not in scenario.spec.names:
+            raise ValueError(f"styles.pass_start_share starts pass-style episodes with a teammate nearby, and "
+                             f"{self.scenario} has no pass style; leave it at 0")
         if self.styles.traffic_vehicles < 0:
             raise ValueError(f"styles.traffic_vehicles must be 0 (the env's own traffic) or more, "
                              f"got {self.styles.traffic_vehicles}")

@@ -86,7 +86,7 @@ class UpdateLog:
 # (the networks stay the same). An adaptive share turned on at a resume starts its success record afresh.
 RESUMABLE_CHANGES = ("updates", "log_every", "torch_threads", "rollout.step_timeout_s", "rollout.backend",
                      "rollout.ray_address", "rollout.overlap",
-                     "styles.attack_start_share", "styles.traffic_vehicles", "styles.empty_road",
+                     "styles.attack_start_share", "styles.pass_start_share", "styles.traffic_vehicles", "styles.empty_road",
                      "styles.eval_share", "styles.adaptive_share",
                      "critic.advantage_norm", "critic.advantage_power")
 
@@ -146,6 +146,8 @@ class Trainer:
             worker_kwargs["style_eval_share"] = config.styles.eval_share
         if config.styles.attack_start_share > 0.0:
             worker_kwargs["attack_start_share"] = config.styles.attack_start_share
+        if config.styles.pass_start_share > 0.0:
+            worker_kwargs["pass_start_share"] = config.styles.pass_start_share
         worker_kwargs.update(config.road_kwargs())
         if config.uses_teacher:
             worker_kwargs["teacher"] = True

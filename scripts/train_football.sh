@@ -11,7 +11,8 @@
 # terms' discount; the paper uses 0.999), entropy 0.02 (the paper's) annealed to 0.01 over 300
 # updates, the per-term critic, half of the episodes on evaluation-like styles and, for the shot styles,
 # half of their episodes starting in the attacking part of the pitch (ATTACK_START, a curriculum: lower it
-# on --resume to anneal to the paper's starts; docs/training.md).
+# on --resume to anneal to the paper's starts; docs/training.md); in two-player, half of the pass-style episodes
+# also start with the teammate a short pass away (PASS_START, likewise a curriculum; since 2026-12-21).
 # Each reward term's advantage is standardised on its own before the sum (ADV_NORM=per_term, as for
 # highway v1, docs/training.md); ADV_NORM=sum is the setting of the 2026-12-15/17 v1 runs: give it when
 # resuming them (checkpoints/grf-single-player, the shipped single-player policy, and checkpoints/grf-two-player-v1), as a resume takes the
@@ -55,6 +56,8 @@ else
           --critic.per_term true --critic.advantage_norm "${ADV_NORM:-$DEFAULT_ADV_NORM}" --critic.advantage_power "${ADV_POWER:-0.5}"
           --styles.eval_share 0.5
           --styles.attack_start_share "${ATTACK_START:-0.5}")
+  # Two-player: half of the pass-style episodes start with the teammate a short pass away (PASS_START).
+  if [ "$SCENARIO" = grf-two-player ]; then RECIPE+=(--styles.pass_start_share "${PASS_START:-0.5}"); fi
 fi
 exec .venv/bin/lcmsp train --scenario "$SCENARIO" --env_version "$VERSION" --run-dir "$RUN_DIR" --seed "${SEED:-0}" \
   --torch_threads "${THREADS:-$DEFAULT_THREADS}" --rollout.overlap "${OVERLAP:-$DEFAULT_OVERLAP}" \

@@ -165,6 +165,38 @@ def test_the_attack_start_curriculum_moves_only_shot_style_starts_into_the_attac
         grf_single_player_v1.parallel_env(attack_start_share=1.5)
 
 
+def test_the_pass_start_curriculum_puts_the_teammate_a_short_pass_away_only_when_passes_are_asked():
+    from envs.football import grf_single_player_v1, grf_two_player_v1
+    from envs.football.scenarios import NEAR_TEAMMATE
+
+    passing = GRF_TWO_PLAYER.to_vector({"pass": 1.0}, fill_neutral=True)
+    holding = GRF_TWO_PLAYER.to_vector({"hold_ball": 1.0}, fill_neutral=True)
+    env = grf_two_player_v1.parallel_env(pass_start_share=1.0)
+    plain = grf_two_player_v1.parallel_env()
+    try:
+        gaps, flags = {}, {}
+        for name, style, target in (("pass", passing, env), ("hold", holding, env), ("paper", passing, plain)):
+            for seed in range(12):
+                target.reset(seed=seed, options={"styles": {"team_0": style}})
+                ours = target.raw_observation()["left_team"]  # keeper, the player by the ball, the teammate
+                gaps.setdefault(name, []).append(float(np.linalg.norm(ours[2] - ours[1])))
+                flags.setdefault(name, set()).add(target.curriculum_start)
+        assert flags == {"pass": {True}, "hold": {False}, "paper": {False}}  # left out of the training log's effects
+        assert min(gaps["pass"]) >= NEAR_TEAMMATE[0] - 0.02 and max(gaps["pass"]) <= NEAR_TEAMMATE[1] + 0.02
+        assert max(gaps["hold"]) > 0.4 and max(gaps["paper"]) > 0.4  # anywhere on the pitch otherwise
+        # The same seed without the curriculum is the paper's start, whatever the share elsewhere.
+        env.reset(seed=3, options={"styles": {"team_0": holding}})
+        plain.reset(seed=3, options={"styles": {"team_0": holding}})
+        np.testing.assert_array_equal(env.raw_observation()["left_team"], plain.raw_observation()["left_team"])
+    finally:
+        env.close()
+        plain.close()
+    with pytest.raises(ValueError, match="has no pass style"):
+        grf_single_player_v1.parallel_env(pass_start_share=0.5)
+    with pytest.raises(ValueError, match="pass_start_share must lie in"):
+        grf_two_player_v1.parallel_env(pass_start_share=-0.1)
+
+
 @pytest.mark.parametrize("scores, result", [
     ([(1, 0)], 1), ([(1, 0), (1, 1)], 0), ([(1, 0), (1, 1), (2, 1)], 1), ([(0, 1)], -1), ([(0, 1), (1, 1)], 0),
     ([(0, 1), (0, 2), (1, 2), (2, 2), (3, 2)], 1), ([], 0),

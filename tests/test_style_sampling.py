@@ -185,6 +185,37 @@ def test_the_curriculum_can_start_on_an_empty_road_and_resume_into_traffic(tmp_p
         config(1, empty_road=True, traffic_vehicles=5)
 
 
+def test_the_pass_start_curriculum_reaches_the_training_envs_and_may_change_on_resume(tmp_path):
+    from marl.config import TrainConfig
+    from marl.trainer import Trainer
+
+    def config(updates, share):
+        return TrainConfig.for_scenario(
+            "grf-two-player", updates=updates, checkpoint_every=1, env_version=1,
+            **{"rollout.num_workers": 0, "rollout.envs_per_worker": 1, "rollout.trajectory_length": 16,
+               "rollout.batch_size": 32, "network.hidden": 16, "network.style_hidden": 8,
+               "styles.pass_start_share": share})
+
+    def share_of(trainer):
+        return trainer.collector.workers[0].group.adapters[0].env._init_kwargs["pass_start_share"]
+
+    trainer = Trainer(config(1, 0.5), tmp_path, tensorboard=False)
+    try:
+        trainer.run(progress=False)
+        assert share_of(trainer) == 0.5
+    finally:
+        trainer.close()
+    resumed = Trainer(config(2, 0.25), tmp_path, resume=True, tensorboard=False)  # annealed by hand
+    try:
+        assert resumed.config.styles.pass_start_share == 0.25 and share_of(resumed) == 0.25
+    finally:
+        resumed.close()
+    with pytest.raises(ValueError, match="grf-single-player has no pass style; leave it at 0"):
+        TrainConfig.for_scenario("grf-single-player", **{"styles.pass_start_share": 0.5})
+    with pytest.raises(ValueError, match="pass_start_share must lie in"):
+        TrainConfig.for_scenario("grf-two-player", **{"styles.pass_start_share": 2.0})
+
+
 def test_the_traffic_curriculum_is_refused_where_there_is_no_traffic():
     from marl.config import TrainConfig
 

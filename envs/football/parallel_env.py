@@ -68,6 +68,7 @@ class FootballStyleEnv(ParallelEnv):
         render_mode: str | None = None,
         render_width: int = 640,
         attack_start_share: float = 0.0,
+        pass_start_share: float = 0.0,
     ) -> None:
         """
         Args:
@@ -84,10 +85,15 @@ class FootballStyleEnv(ParallelEnv):
                 episodes whose team_0 style asks for a shot type that start with the ball in the
                 attacking part of the pitch (``envs.football.scenarios.ATTACK_BALL_X``), where a
                 weak policy can find the goal. Only for scenarios with random layouts.
+            pass_start_share: a second curriculum (0 by default): the share of episodes whose team_0
+                style asks for passes that start with our other players a short pass from the first
+                (``envs.football.scenarios.NEAR_TEAMMATE``) instead of anywhere on the pitch. Only for
+                scenarios with random layouts and a pass style.
         """
         self._init_kwargs = {"opponent": opponent, "opponent_difficulty": opponent_difficulty,
                              "invalid_action": invalid_action, "render_mode": render_mode,
-                             "render_width": render_width, "attack_start_share": attack_start_share}
+                             "render_width": render_width, "attack_start_share": attack_start_share,
+                             "pass_start_share": pass_start_share}
         opponent = opponent or ("agents" if scenario.both_teams_can_be_agents else "builtin_ai")
         if opponent not in OPPONENTS:
             raise ValueError(f"opponent must be one of {OPPONENTS}, got {opponent!r}")
@@ -110,7 +116,15 @@ class FootballStyleEnv(ParallelEnv):
         if attack_start_share > 0.0 and not scenario.random_layout:
             raise ValueError(f"{scenario.name} starts from a fixed layout; attack_start_share needs random layouts")
         self._attack_start_share = float(attack_start_share)
-        self.curriculum_start = False  # this episode started from the attack curriculum, not the paper's starts
+        if not 0.0 <= pass_start_share <= 1.0:
+            raise ValueError(f"pass_start_share must lie in [0, 1], got {pass_start_share}")
+        if pass_start_share > 0.0 and not scenario.random_layout:
+            raise ValueError(f"{scenario.name} starts from a fixed layout; pass_start_share needs random layouts")
+        if pass_start_share > 0.0 and "pass" not in self.spec.names:
+            raise ValueError(f"{scenario.name} has no pass style (a team of one cannot pass); "
+                             "use pass_start_share 0 there")
+        self._pass_start_share = float(pass_start_share)
+        self.curriculum_start = False  # this episode started from a curriculum start, not the paper's starts
         self._plan = episode_plan(scenario)
         self._difficulty = self._check_difficulty(opponent_difficulty)
 
@@ -198,6 +212,10 @@ class FootballStyleEnv(ParallelEnv):
         style = self._styles[self._team_slice[0]][0]
         return any(style[self.spec.index(option)] >= 0.5 for group in shots for option in group.options)
 
+    def _asks_for(self, param: str) -> bool:
+        """Whether team_0's style switches the Bool parameter ``param`` on."""
+        return bool(self._styles[self._team_slice[0]][0][self.spec.index(param)] >= 0.5)
+
     def style(self, agent: str) -> np.ndarray:
         self._check_agent(agent)
         return self._styles[self.possible_agents.index(agent)].copy()
@@ -226,8 +244,10 @@ class FootballStyleEnv(ParallelEnv):
         if self.scenario.random_layout:
             attack = (self._attack_start_share > 0.0 and self._asks_for_a_shot()
                       and self._rng.random() < self._attack_start_share)
-            self._plan.layout = random_layout(self.scenario, self._rng, attack=attack)
-            self.curriculum_start = attack
+            near = (self._pass_start_share > 0.0 and self._asks_for("pass")
+                    and self._rng.random() < self._pass_start_share)
+            self._plan.layout = random_layout(self.scenario, self._rng, attack=attack, near_teammate=near)
+            self.curriculum_start = attack or near
         if options and "opponent_difficulty" in options:
             self._difficulty = self._check_difficulty(options["opponent_difficulty"])
         self._plan.difficulty = self._difficulty

@@ -42,6 +42,7 @@ BALL_X, BALL_Y = (-0.8, 0.8), (-0.36, 0.36)
 ATTACK_BALL_X = (0.4, 0.8)  # the ball's x in a curriculum start (the env's attack_start_share)
 FIELD_X, FIELD_Y = (-0.9, 0.9), (-0.38, 0.38)
 NEAR_BALL = (0.01, 0.03)  # distance of our first player from the ball, pitch units
+NEAR_TEAMMATE = (0.1, 0.25)  # our other players' distance from the first in a curriculum start (pass_start_share)
 KEEPER_X, KEEPER_Y = (-1.0, -0.9), (-0.1, 0.1)  # inside the own goal area, own frame
 
 
@@ -115,9 +116,13 @@ def fixed_layout(scenario: FootballScenario) -> Layout:
     return Layout(ball=(0.0, 0.0), left=left, right=right)
 
 
-def random_layout(scenario: FootballScenario, rng: np.random.Generator, attack: bool = False) -> Layout:
-    """A start drawn from ``rng`` by the rules in the module docstring (our team on the left);
-    ``attack`` draws the ball's x from ``ATTACK_BALL_X`` instead (a curriculum start)."""
+def random_layout(scenario: FootballScenario, rng: np.random.Generator, attack: bool = False,
+                  near_teammate: bool = False) -> Layout:
+    """A start drawn from ``rng`` by the rules in the module docstring (our team on the left).
+
+    Two curriculum starts: ``attack`` draws the ball's x from ``ATTACK_BALL_X``, and ``near_teammate``
+    puts our other outfield players within ``NEAR_TEAMMATE`` of the first (a short pass away) instead of
+    anywhere on the pitch. Without either the draws are the paper's starts."""
     ball = (float(rng.uniform(*(ATTACK_BALL_X if attack else BALL_X))), float(rng.uniform(*BALL_Y)))
     angle = rng.uniform(0.0, 2.0 * np.pi)
     radius = rng.uniform(*NEAR_BALL)
@@ -130,8 +135,13 @@ def random_layout(scenario: FootballScenario, rng: np.random.Generator, attack: 
     def field_player(role: int) -> tuple[float, float, int]:
         return (float(rng.uniform(*FIELD_X)), float(rng.uniform(*FIELD_Y)), role)
 
+    def teammate(role: int) -> tuple[float, float, int]:
+        angle, radius = rng.uniform(0.0, 2.0 * np.pi), rng.uniform(*NEAR_TEAMMATE)
+        return (float(np.clip(first[0] + radius * np.cos(angle), *FIELD_X)),
+                float(np.clip(first[1] + radius * np.sin(angle), *FIELD_Y)), role)
+
     left = [keeper(1.0), (*first, scenario.roles[0])]
-    left += [field_player(role) for role in scenario.roles[1:]]
+    left += [(teammate if near_teammate else field_player)(role) for role in scenario.roles[1:]]
     right = [keeper(-1.0)] + [field_player(CB) for _ in scenario.roles]
     return Layout(ball=ball, left=tuple(left), right=tuple(right))
 
