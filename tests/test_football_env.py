@@ -100,6 +100,43 @@ def test_right_side_view_matches_gfootballs_own_rotation(env5):
     assert np.allclose(features_ours, features_reference)
 
 
+def _same_observation(ours: dict, reference: dict) -> None:
+    assert list(ours) == list(reference)
+    for key, value in reference.items():
+        mine = ours[key]
+        assert type(mine) is type(value), key
+        if isinstance(value, np.ndarray):
+            assert (mine.dtype, mine.shape) == (value.dtype, value.shape), key
+            np.testing.assert_array_equal(mine, value, err_msg=key)
+        elif isinstance(value, list) and value and isinstance(value[0], np.ndarray):
+            assert len(mine) == len(value), key
+            for a, b in zip(mine, value):
+                assert (a.dtype, a.shape) == (b.dtype, b.shape), key
+                np.testing.assert_array_equal(a, b, err_msg=key)
+        else:
+            assert mine == value and type(mine) is type(value), key
+
+
+@pytest.mark.parametrize("module", [grf_5v5_v0, grf_two_player_v0], ids=["5v5", "two_player"])
+def test_the_engines_observation_reader_builds_gfootballs_own_observation(module):
+    # The engine reads the raw observation itself (fewer Python calls); gfootball's core reader, run on the
+    # same state after every step, must give the same dict: keys, types, dtypes, shapes and values.
+    env = module.parallel_env()
+    try:
+        rng = np.random.default_rng(5)
+        obs = env.reset(seed=4)[0]
+        core = env._engine._core
+        for _ in range(250):
+            obs, _, terminated, truncated, _ = env.step(_legal(obs, rng))
+            ours = core._observation
+            core._retrieve_observation()
+            _same_observation(ours, core._observation)
+            if any(terminated.values()) or any(truncated.values()):
+                obs = env.reset(seed=int(rng.integers(1000)))[0]
+    finally:
+        env.close()
+
+
 def test_sides_are_random_per_episode_and_own_goal_is_always_behind(env5):
     sides = set()
     for seed in range(12):

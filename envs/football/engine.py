@@ -6,8 +6,9 @@ deep-copies (and for right-side players rotates) the raw observation once per
 controlled player, and the core deep-copies it again into a trace used only
 for dumps and videos. :class:`Engine` builds gfootball's core (so the C++
 engine, its scenario builder and its raw observation are stock) but steps the
-game itself with the engine's own calls (``perform_action``, ``step``, the
-core's observation reader) and keeps the core's episode rules: the game ends
+game itself with the engine's own calls (``perform_action``, ``step``, and a
+reader of the engine's state that builds the core's raw observation in fewer Python
+calls, tested equal to the core's own) and keeps the core's episode rules: the game ends
 after ``game_duration`` steps, or at a goal when the scenario says so, and a
 restart that agents stall for ``STALL_STEPS`` steps is forced.
 
@@ -129,6 +130,7 @@ class Engine:
         self._backend = [a._backend_action for a in football_action_set.action_set_dict["v2"]]
         self._sides = [True] * n_left + [False] * n_right
         self._slots = list(range(n_left)) + list(range(n_right))
+        self._sticky = [a._backend_action for a in self._core._sticky_actions]
         self.steps = 0
         self.done = True
 
@@ -157,7 +159,7 @@ class Engine:
             game.perform_action(self._backend[action], left, slot)
         while True:
             game.step()
-            if core._retrieve_observation():
+            if self._read_observation():
                 break
         observation = core._observation
         config = game.config
@@ -171,6 +173,52 @@ class Engine:
             game.state = self._game_done
             self.done = True
         return observation
+
+    def _read_observation(self) -> bool:
+        """The core's ``_retrieve_observation`` in fewer Python calls: the same dict (keys, values, dtypes,
+        shapes) into ``core._observation``, each engine attribute read once; returns whether play is on.
+        A rendering core keeps gfootball's own reader, which also grabs the frame."""
+        core, game = self._core, self._game
+        if game.game_config.render:
+            return core._retrieve_observation()
+        info = game.get_info()
+        b, d, r = info.ball_position, info.ball_direction, info.ball_rotation
+        result: RawObservation = {"ball": np.array((b[0], b[1], b[2])), "ball_direction": np.array((d[0], d[1], d[2])),
+                                  "ball_rotation": np.array((r[0], r[1], r[2]))}
+        for name, players in (("left_team", info.left_team), ("right_team", info.right_team)):
+            positions, directions, tired, active, cards, roles, designated = [], [], [], [], [], [], -1
+            for index, player in enumerate(players):
+                p = player.position
+                positions.append((p[0], p[1]))
+                p = player.direction
+                directions.append((p[0], p[1]))
+                tired.append(player.tired_factor)
+                active.append(player.is_active)
+                cards.append(player.has_card)
+                roles.append(player.role)
+                if player.designated_player:
+                    designated = index
+            result[name] = np.array(positions).reshape(-1, 2)
+            result[f"{name}_direction"] = np.array(directions).reshape(-1, 2)
+            result[f"{name}_tired_factor"] = np.array(tired)
+            result[f"{name}_active"] = np.array(active)
+            result[f"{name}_yellow_card"] = np.array(cards)
+            result[f"{name}_roles"] = np.array(roles)
+            result[f"{name}_designated_player"] = designated
+        for side, left, controllers, agents in (("left", True, info.left_controllers, game.config.left_agents),
+                                                ("right", False, info.right_controllers, game.config.right_agents)):
+            result[f"{side}_agent_sticky_actions"] = [
+                np.array([game.sticky_action_state(a, left, i) for a in self._sticky], dtype=np.uint8)
+                for i in range(agents)]
+            result[f"{side}_agent_controlled_player"] = [controllers[i].controlled_player for i in range(agents)]
+        result["game_mode"] = int(info.game_mode)
+        result["score"] = [info.left_goals, info.right_goals]
+        result["ball_owned_team"] = info.ball_owned_team
+        result["ball_owned_player"] = info.ball_owned_player
+        result["steps_left"] = game.config.game_duration - info.step
+        core._observation = result
+        core._step = info.step
+        return info.is_in_play
 
     def end(self) -> None:
         """End the episode now (the env's own rule: an agent's player was sent off)."""
