@@ -454,6 +454,7 @@ TWO_PLAYER_SCENARIO = register_scenario(Scenario(
     demo=DemoSetup(("normal-025", "normal-010", "normal-043", "normal-019"),
                    ("goals", "shots", "passes", "hold_ball", "mean_x")),
     max_steps=400,
+    teacher="envs.football.teacher:TeamStylePlayer",
 ))
 
 # Table 12 / Figure 13, with its directions; lose_goal weights the penalty for a goal conceded, so it lowers

@@ -61,7 +61,7 @@ class EnvGroup:
     ``env_kwargs`` go to the envs, except four that are the worker's:
     ``env_version`` (which version of the scenario's env to build),
     ``teacher`` (true: label every step with the scenario's scripted teacher's
-    action, for kickstarting; one-agent scenarios),
+    action, for kickstarting; scenarios whose every agent is the learner's),
     ``style_eval_share`` (the share of new episodes whose style the worker draws
     evaluation-like, :meth:`envs.styles.StyleGenerator.sample_eval_like`) and
     ``style_adaptive_share`` (the share drawn by the learner's lag weights,
@@ -80,10 +80,12 @@ class EnvGroup:
         probe = self.adapters[0]
         self.teachers: list | None = None
         if with_teacher:
-            from marl.imitation import load_teacher
+            from marl.imitation import load_teacher, teacher_actions
 
-            if probe.n_slots != 1:
-                raise ValueError(f"{scenario} has {probe.n_slots} agents; a scripted teacher plays one-agent scenarios")
+            self._teacher_labels = teacher_actions
+            if (np.asarray(probe.slot_team) != 0).any():
+                raise ValueError(f"{scenario} has agents on both teams; a scripted teacher plays scenarios whose every "
+                                 "agent is the learner's")
             self.teachers = [load_teacher(scenario) for _ in range(n_envs)]
         self.term_names = tuple(probe.term_names)
         self.n_slots, self.slot_ids, self.slot_team = probe.n_slots, probe.slot_ids, probe.slot_team
@@ -209,7 +211,7 @@ class EnvGroup:
                 actions[t] = self._act(current, owner, ids, generator, (log_probs[t], values[t]))
                 for env, adapter in enumerate(self.adapters):
                     if teacher_actions is not None:  # before the step: the teacher reads the state the policy saw
-                        teacher_actions[t, env, 0] = int(self.teachers[env].act(adapter.env))
+                        teacher_actions[t, env] = self._teacher_labels(self.teachers[env], adapter.env, S)
                     result = adapter.step(actions[t, env])
                     rewards[t, env] = result.term_rewards if per_term else result.rewards[:, None]
                     dones[t, env] = result.done

@@ -91,6 +91,15 @@ def load_teacher(scenario: str) -> Any:
     return getattr(importlib.import_module(module), name)()
 
 
+def teacher_actions(teacher: Any, env: Any, n_slots: int) -> np.ndarray:
+    """The teacher's action for each of the env's ``n_slots`` agents, in its agent order: a one-agent teacher's
+    ``act`` returns an action, a team's (:class:`envs.football.teacher.TeamStylePlayer`) one per agent."""
+    actions = np.atleast_1d(np.asarray(teacher.act(env), dtype=np.int64))
+    if actions.shape != (n_slots,):
+        raise ValueError(f"the teacher gave {actions.size} actions for {n_slots} agents")
+    return actions
+
+
 def discounted_returns(rewards: np.ndarray, gamma: float) -> np.ndarray:
     """Per-step discounted returns of one episode's (T, K) rewards, not bootstrapped past its end."""
     out = np.zeros_like(rewards, dtype=np.float64)
@@ -102,7 +111,8 @@ def discounted_returns(rewards: np.ndarray, gamma: float) -> np.ndarray:
 
 
 class Imitation:
-    """DAgger for one-agent scenarios (highway, grf-single-player); see the module docstring."""
+    """DAgger for scenarios whose agents are all the learner's team (highway, grf-single-player,
+    grf-two-player); see the module docstring."""
 
     def __init__(self, config: TrainConfig, run_dir: str | Path, imitation: ImitationConfig | None = None,
                  env_kwargs: dict | None = None, teacher_factory: Callable[[], Any] | None = None) -> None:
@@ -115,9 +125,9 @@ class Imitation:
         torch.set_num_threads(config.torch_threads)
         self.teacher = (teacher_factory or (lambda: load_teacher(config.scenario)))()
         self.adapter = make_adapter(config.scenario, config.env_version, **{**config.road_kwargs(), **(env_kwargs or {})})
-        if self.adapter.n_slots != 1:
-            raise ValueError(f"{config.scenario} has {self.adapter.n_slots} agents; imitation plays one-agent "
-                             "scenarios (highway, grf-single-player)")
+        if (np.asarray(self.adapter.slot_team) != 0).any():
+            raise ValueError(f"{config.scenario} has agents on both teams; imitation plays scenarios whose every "
+                             "agent is the learner's (highway, grf-single-player, grf-two-player)")
         self.team = get_scenario(config.scenario).learner_team
         a = self.adapter
         torch.manual_seed(config.seed)
@@ -130,7 +140,8 @@ class Imitation:
         self.rng = np.random.default_rng(config.seed)
         self.generator = torch.Generator().manual_seed(config.seed)
         self._centralized = a.state_dim is not None  # the critic reads the global state (football)
-        self._data: dict[str, list[np.ndarray]] = {k: [] for k in ("obs", "style", "mask", "state", "action", "returns")}
+        self._data: dict[str, list[np.ndarray]] = {k: [] for k in ("obs", "style", "mask", "state", "ids", "action",
+                                                                    "returns")}
         self.history: list[dict] = []
 
     # ------------------------------------------------------------ collection
@@ -141,36 +152,49 @@ class Imitation:
             styles = {self.team: StyleGenerator(a.spec, seed=int(self.rng.integers(2**31))).sample_eval_like()}
         arrays = a.reset(seed, "agents", styles)
         self.teacher.reset()
-        rows: dict[str, list] = {k: [] for k in ("obs", "style", "mask", "state", "action", "rewards")}
-        agree = 0
+        keys = ("obs", "style", "mask", "state", "action", "rewards")
+        rows: list[dict[str, list]] = [{k: [] for k in keys} for _ in range(a.n_slots)]  # per agent, its live steps
+        agree = labelled = 0
         while True:
-            label = int(self.teacher.act(a.env))
+            labels = teacher_actions(self.teacher, a.env, a.n_slots)
             with torch.no_grad():
                 state = torch.as_tensor(arrays.state) if self._centralized else None
                 own, _, _ = self.net.act(torch.as_tensor(arrays.obs), torch.as_tensor(arrays.style),
                                          torch.as_tensor(arrays.mask), torch.as_tensor(a.slot_ids), state,
                                          generator=self.generator)
-            own_action = int(own[0])
-            agree += own_action == label
-            rows["obs"].append(arrays.obs[0])
-            rows["style"].append(arrays.style[0])
-            rows["mask"].append(arrays.mask[0])
-            if self._centralized:
-                rows["state"].append(arrays.state[0])
-            rows["action"].append(label)
-            action = label if self.rng.random() < teacher_share else own_action
-            result = a.step(np.array([action]))
-            rows["rewards"].append(result.term_rewards[0] if self.config.critic.per_term else result.rewards)
+            own = own.numpy()
+            actions = np.where(self.rng.random(a.n_slots) < teacher_share, labels, own)
+            live = np.flatnonzero(arrays.live)
+            for slot in live:
+                r = rows[slot]
+                r["obs"].append(arrays.obs[slot])
+                r["style"].append(arrays.style[slot])
+                r["mask"].append(arrays.mask[slot])
+                if self._centralized:
+                    r["state"].append(arrays.state[slot])
+                r["action"].append(int(labels[slot]))
+            agree += int((own[live] == labels[live]).sum())
+            labelled += len(live)
+            result = a.step(actions)
+            for slot in live:
+                rows[slot]["rewards"].append(result.term_rewards[slot] if self.config.critic.per_term
+                                             else result.rewards[slot])
             arrays = result.arrays
             if result.done:
                 break
-        returns = discounted_returns(np.asarray(rows["rewards"], dtype=np.float32), self.config.ppo.gamma)
-        for key in ("obs", "style", "mask", "action") + (("state",) if self._centralized else ()):
-            self._data[key].append(np.asarray(rows[key]))
-        self._data["returns"].append(returns)
+        steps = total = 0
+        for slot, r in enumerate(rows):
+            if not r["action"]:
+                continue
+            rewards = np.asarray(r["rewards"], dtype=np.float32)
+            for key in ("obs", "style", "mask", "action") + (("state",) if self._centralized else ()):
+                self._data[key].append(np.asarray(r[key]))
+            self._data["ids"].append(np.full(len(r["action"]), a.slot_ids[slot], dtype=np.int64))
+            self._data["returns"].append(discounted_returns(rewards, self.config.ppo.gamma))
+            steps = max(steps, len(r["action"]))
+            total += float(np.sum(rewards))
         record = result.summary.records[self.team]
-        return {"steps": len(rows["action"]), "agree": agree / len(rows["action"]), "record": record,
-                "return": float(np.sum(rows["rewards"]))}
+        return {"steps": steps, "agree": agree / max(labelled, 1), "record": record, "return": total / a.n_slots}
 
     # ------------------------------------------------------------ training
     def _train(self) -> dict[str, float]:
@@ -180,7 +204,7 @@ class Imitation:
         action = torch.as_tensor(np.concatenate(self._data["action"]))
         returns = torch.as_tensor(np.concatenate(self._data["returns"]))
         state = torch.as_tensor(np.concatenate(self._data["state"])) if self._centralized else None
-        ids = torch.zeros(len(action), dtype=torch.int64)
+        ids = torch.as_tensor(np.concatenate(self._data["ids"]))
         if self.net.value_norm:
             self.net.update_value_norm(returns, beta=0.0)  # the statistics of every return so far
         scale = self.net.value_scale if self.net.value_norm else returns.std(0).clamp_min(1e-3)

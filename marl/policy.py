@@ -44,8 +44,9 @@ class RandomPolicy:
 
 
 class TeacherPolicy:
-    """The scenario's scripted teacher (:attr:`envs.scenarios.Scenario.teacher`) as a policy, for one-agent
-    scenarios: it reads the env's state, so :func:`marl.play.play` hands it the env at each reset (``on_reset``)."""
+    """The scenario's scripted teacher (:attr:`envs.scenarios.Scenario.teacher`) as a policy, for scenarios whose
+    every agent is the learner's: it reads the env's state, so :func:`marl.play.play` hands it the env at each
+    reset (``on_reset``)."""
 
     def __init__(self, scenario: str) -> None:
         from marl.imitation import load_teacher
@@ -65,7 +66,11 @@ class TeacherPolicy:
     def act(self, observations: Mapping[str, Any], *, deterministic: bool = False) -> dict[str, int]:
         if self._env is None:
             raise RuntimeError("the teacher acts on an env it was given: play it with marl.play.play")
-        return {agent: int(self.teacher.act(self._env)) for agent in observations}
+        from marl.imitation import teacher_actions
+
+        agents = list(self._env.possible_agents)
+        actions = teacher_actions(self.teacher, self._env, len(agents))
+        return {agent: int(actions[agents.index(agent)]) for agent in observations}
 
 
 def load_policy(source: str, scenario: str, seed: int | None = None, torch_threads: int | None = 1) -> Policy:

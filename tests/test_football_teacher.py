@@ -1,4 +1,5 @@
-"""The scripted single-player footballer (envs.football.teacher): its decisions on crafted states, and its drills."""
+"""The scripted footballers (envs.football.teacher): the single-player one's decisions on crafted states, and
+both teachers' drills on the real engine."""
 
 from __future__ import annotations
 
@@ -160,5 +161,35 @@ def test_in_the_real_drill_the_player_takes_only_legal_actions_and_keeps_to_the_
                     break
             stats = adapter.env.team_stats("team_0")
             assert meets("area_x_back", stats) and meets("area_y_left", stats), (stats.mean_x, stats.mean_y)
+    finally:
+        adapter.close()
+
+
+@pytest.mark.parametrize("style, seeds", [({"pass": 1}, (0, 1)), ({"formation_retreat": 1, "hold_ball": 1}, (5,)),
+                                          ({"formation_press": 1}, (6,))], ids=["pass", "retreat-hold", "press"])
+def test_the_two_player_teacher_passes_holds_and_keeps_its_formation_with_legal_actions(style, seeds):
+    """Two-player drills on the real engine: the team teacher meets each asked criterion (more than 10
+    completed passes, 80% of the steps on the ball, the outfield mean x in the asked third) and every action
+    it gives either agent is legal under that agent's mask."""
+    from envs.football.success import episode_succeeded
+    from envs.football.teacher import TeamStylePlayer
+    from envs.styles import GRF_TWO_PLAYER
+    from marl.adapters import make_adapter
+
+    adapter = make_adapter("grf-two-player", 1)
+    team = TeamStylePlayer()
+    try:
+        for seed in seeds:
+            arrays = adapter.reset(seed, "agents", {"team_0": GRF_TWO_PLAYER.to_vector(style, fill_neutral=True)})
+            team.reset()
+            while True:
+                actions = team.act(adapter.env)
+                assert len(actions) == 2 and all(arrays.mask[k][a] for k, a in enumerate(actions)), actions
+                result = adapter.step(np.array(actions))
+                arrays = result.arrays
+                if result.done:
+                    break
+            stats = adapter.env.team_stats("team_0")
+            assert all(episode_succeeded(style, stats).values()), (seed, stats.passes, stats.hold_steps, stats.mean_x)
     finally:
         adapter.close()

@@ -75,8 +75,8 @@ def load_inference_policy_from(job: Imitation):
 
 
 def test_refusals_name_the_problem(tmp_path):
-    with pytest.raises(ValueError, match="no scripted teacher.*highway, grf-single-player"):
-        Imitation(TrainConfig.for_scenario("grf-two-player", env_version=1), tmp_path / "a")
+    with pytest.raises(ValueError, match="no scripted teacher.*highway, grf-single-player, grf-two-player"):
+        Imitation(TrainConfig.for_scenario("grf-5v5", env_version=1), tmp_path / "a")
     run = tmp_path / "b"
     assert main(["imitate", *SMALL, "--run-dir", str(run), "--rounds", "1", "--episodes", "1", "--epochs", "1"]) == 0
     with pytest.raises(ValueError, match="already holds a policy"):
@@ -99,7 +99,8 @@ def test_balance_lifts_a_rare_teacher_action_to_its_weighted_share(tmp_path, bal
         n = 200
         labels = np.where(np.arange(n) % 10 == 0, 4, 3)
         job._data = {"obs": [np.repeat(arrays.obs, n, 0)], "style": [np.repeat(arrays.style, n, 0)],
-                     "mask": [np.repeat(arrays.mask, n, 0)], "state": [], "action": [labels],
+                     "mask": [np.repeat(arrays.mask, n, 0)], "state": [], "ids": [np.zeros(n, dtype=np.int64)],
+                     "action": [labels],
                      "returns": [np.zeros((n, len(job.net.value_terms or [0])), dtype=np.float32)]}
         job._train()
         with torch.no_grad():
@@ -149,4 +150,16 @@ def test_imitate_plays_the_single_player_drill_with_its_scripted_footballer(tmp_
     line = json.loads((run / "imitation.jsonl").read_text())
     assert line["episodes"] == 2 and line["crashed"] is None and line["goals"] >= 0.0
     assert line["states"] == line["steps"] > 0
+    assert load_inference_policy(run).env_version == 1
+
+
+def test_imitate_labels_both_players_of_the_two_player_drill(tmp_path):
+    """DAgger with the two-player teacher: each agent's states are labelled with the team teacher's action for
+    it, under its own agent id, and the written policy loads for the scenario."""
+    run = tmp_path / "two"
+    assert main(["imitate", "--scenario", "grf-two-player", "--env_version", "1", "--critic.per_term", "true",
+                 "--network.hidden", "32", "--seed", "1", "--run-dir", str(run), "--rounds", "1", "--episodes", "1",
+                 "--epochs", "1"]) == 0
+    line = json.loads((run / "imitation.jsonl").read_text())
+    assert line["states"] == 2 * line["steps"] > 0  # both agents play every step of the drill
     assert load_inference_policy(run).env_version == 1

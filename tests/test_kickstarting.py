@@ -93,9 +93,9 @@ def test_the_teacher_weight_follows_its_linear_schedule():
 
 
 def test_a_teacher_weight_is_refused_where_the_scenario_has_no_teacher():
-    config = TrainConfig.for_scenario("grf-two-player")
+    config = TrainConfig.for_scenario("grf-5v5")
     config.ppo.teacher_coef = 0.5
-    with pytest.raises(ValueError, match="grf-two-player's scripted teacher.*highway, grf-single-player"):
+    with pytest.raises(ValueError, match="grf-5v5's scripted teacher.*highway, grf-single-player, grf-two-player"):
         config.validate()
     config = TrainConfig.for_scenario("highway")
     config.ppo.teacher_coef = -1.0
@@ -130,6 +130,24 @@ def test_each_collected_step_carries_the_drivers_action_at_that_state():
     env.close()
     assert labels[:steps].tolist() == expected
     assert (labels[:steps] != actions[:steps]).any(), "the labels should be the driver's, not the policy's actions"
+
+
+def test_in_two_player_each_agents_step_carries_the_team_teachers_action_for_it():
+    group = EnvGroup("grf-two-player", 1, {"env_version": 1, "teacher": True}, run_seed=2)
+    try:
+        torch.manual_seed(0)
+        probe = group.adapters[0]
+        net = StyleActorCritic(probe.obs_dim, probe.style_dim, probe.n_actions, probe.n_ids, probe.state_dim,
+                               NetworkConfig(hidden=16, style_hidden=8))
+        group.start(0, 0, [SELF], [SELF])
+        part = group.collect(network_meta(net, "grf-two-player", net.config, probe.state_dim), 0, net.state_dict(),
+                             {}, 24, 0.99, 0.95, 4, [[]])
+    finally:
+        group.close()
+    labels, masks, ids = part.arrays["teacher_actions"], part.arrays["mask"], part.arrays["agent_ids"]
+    assert labels.shape == (48,) and sorted(set(ids.tolist())) == [0, 1]  # one label per agent and step
+    assert masks[np.arange(48), labels].all()  # each a legal action for its own agent
+    assert (labels != part.arrays["actions"]).any()
 
 
 def test_a_kickstarted_run_weighs_the_teachers_loss_by_its_schedule(tmp_path):

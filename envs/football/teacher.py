@@ -39,9 +39,9 @@ from typing import Any
 import numpy as np
 
 from envs.football import pitch
-from envs.football.features import (A_DRIBBLE, A_RELEASE_DIRECTION, A_RELEASE_DRIBBLE, A_RELEASE_SPRINT, A_SHOT,
-                                     A_SPRINT, STICKY_DRIBBLE, STICKY_SPRINT)
-from envs.football.team_view import OWNER_OPP, OWNER_OWN
+from envs.football.features import (A_DRIBBLE, A_RELEASE_DIRECTION, A_RELEASE_DRIBBLE, A_RELEASE_SPRINT, A_SHORT_PASS,
+                                     A_SHOT, A_SPRINT, STICKY_DRIBBLE, STICKY_SPRINT)
+from envs.football.team_view import OWNER_NONE, OWNER_OPP, OWNER_OWN
 
 IDLE = 0
 # The eight direction actions by 45-degree sector, counter-clockwise from +x in the team's frame
@@ -278,3 +278,179 @@ class StylePlayer:
             return x >= pitch.GOAL_AREA_X + m and abs(y) <= pitch.GOAL_AREA_HALF_WIDTH - m
         in_box = x >= pitch.PENALTY_AREA_X + m and abs(y) <= pitch.PENALTY_AREA_HALF_WIDTH - m
         return in_box and not pitch.in_goal_area(x + m, y)
+
+
+# --------------------------------------------------------------------------- two-player
+FORMATION_TARGETS = {"formation_retreat": -0.66, "formation_balanced": 0.0, "formation_press": 0.6}
+"""Where the team heads along the pitch for each Formation Type (the criterion: the outfield mean x in its third)."""
+_FORMATION_AREAS = {"formation_retreat": "area_x_back", "formation_balanced": "area_x_middle",
+                    "formation_press": "area_x_front"}
+
+
+@dataclass
+class TeamSettings:
+    """The two-player teacher's margins (pitch units, steps); each player's own are ``player``'s."""
+
+    pass_every: int = 8
+    """With Pass asked, the carrier keeps the ball this many steps before it looks for a pass..."""
+    hold_pass_every: int = 25
+    """...and this many when Hold Ball is asked too (the ball is nobody's while a pass is in flight)."""
+    pass_range: tuple[float, float] = (0.06, 0.4)
+    """It passes only to a teammate this far away..."""
+    lane_clearance: float = 0.03
+    """...with no opponent within this of the line between them."""
+    support_distance: float = 0.18
+    """With Pass asked, the teammate stands about this far from the carrier, where opponents are fewest..."""
+    hold_support_distance: float = 0.1
+    """...and this near when Hold Ball is asked too (a short pass is in flight a few steps only)."""
+    formation_weight: float = 2.0
+    """The support spot's cost per unit of distance along x from the asked formation's target."""
+    spread_y: float = 0.12
+    """With only a formation asked the two players stand this far either side of the pitch's long axis."""
+    player: PlayerSettings | None = None
+    """Each player's margins (:class:`PlayerSettings`; None: its defaults)."""
+
+
+class TeamStylePlayer:
+    """The two-player teacher: both of ``team_0``'s outfield players by rule, following every style parameter.
+
+    * **Formation Type** alone: nothing asks for the ball; both players sprint to the asked third
+      (``FORMATION_TARGETS``), one either side of the pitch's long axis, and stand there.
+    * **Hold Ball**, **Pass**, **Shot Type** or **Move Type** asked: the player nearer to where the ball will
+      be chases it (both do against an opposing carrier), and the carrier plays as the single-player teacher
+      does (:class:`StylePlayer`: the asked move kind, into the asked shot zone and shooting, or to the
+      asked formation's third and circling there with the ball, clear of the opponents).
+    * **Pass**: every ``pass_every`` steps on the ball the carrier faces a teammate within ``pass_range``
+      whose passing line is clear and presses short pass, keeping that direction until the ball leaves
+      (gfootball picks the receiver by the direction); the teammate stands still for the pass, then runs to
+      the ball. Without the ball the teammate keeps to a spot ``support_distance`` from the carrier, clear of
+      the opponents and near the asked formation's x.
+
+    ``act(env)`` returns one action per agent of the team, in the env's agent order; every action is legal
+    under the env's action mask.
+    """
+
+    team = "team_0"
+
+    def __init__(self, settings: TeamSettings | None = None) -> None:
+        self.settings = settings or TeamSettings()
+        self._players: list[StylePlayer] = []
+        self.reset()
+
+    def reset(self) -> None:
+        for player in self._players:
+            player.reset()
+        self._held = 0  # steps the current carrier has had the ball
+        self._receiver: int | None = None  # the agent our pass is played to, until it arrives or is lost
+        self._pass_direction: int | None = None
+
+    def act(self, env: Any) -> list[int]:
+        env = getattr(env, "inner", env)
+        view = env.team_view(self.team)
+        spec = env.spec
+        values = env.style(f"{self.team}_player_0")
+        style = {name: float(values[spec.index(name)]) for name in spec.names}
+        n = len(view.controlled)
+        while len(self._players) < n:
+            self._players.append(StylePlayer(self.settings.player))
+        me = [int(c) for c in view.controlled]
+        pos = [(float(view.own_pos[m][0]), float(view.own_pos[m][1])) for m in me]
+        sticky = [view.sticky[k] > 0 for k in range(n)]
+        carrier = next((k for k in range(n) if view.owner == OWNER_OWN and view.owner_player == me[k]), None)
+        if self._receiver is not None:
+            being_played = carrier is not None and carrier != self._receiver  # the passer has not kicked yet
+            if not being_played and (carrier is not None or view.owner == OWNER_OPP or view.game_mode != 0):
+                self._receiver = None  # the pass arrived, or it is lost
+        formation = next((name for name in FORMATION_TARGETS if style.get(name, 0.0) >= 0.5), None)
+        asked = {name for name, value in style.items() if value >= 0.5}
+        if not asked & {"hold_ball", "pass", "shot_goal_area", "shot_penalty_area", "move_run", "move_dribble"}:
+            return [self._players[k]._go_to(
+                (FORMATION_TARGETS[formation] if formation else pos[k][0], (-1.0 if k % 2 == 0 else 1.0) * self.settings.spread_y),
+                *pos[k], sticky[k]) for k in range(n)]
+        if carrier is None:
+            self._held = 0
+            return self._without_ball(view, style, formation, pos, sticky)
+        self._held += 1
+        return [self._carrier(view, style, formation, k, pos, sticky[k], env) if k == carrier
+                else self._support(view, style, formation, k, carrier, pos, sticky[k]) for k in range(n)]
+
+    # ------------------------------------------------------------------ roles
+    def _without_ball(self, view, style, formation, pos, sticky) -> list[int]:
+        n = len(pos)
+        s = self._players[0].settings
+        bx = float(view.ball[0] + s.ball_lead_steps * view.ball_dir[0])
+        by = float(view.ball[1] + s.ball_lead_steps * view.ball_dir[1])
+        if self._receiver is not None and view.owner == OWNER_NONE:
+            chaser = self._receiver  # our pass in flight: its receiver goes for it
+        else:
+            chaser = int(np.argmin([math.hypot(bx - x, by - y) for x, y in pos]))
+        actions = []
+        for k in range(n):
+            if k == chaser or view.owner == OWNER_OPP:
+                actions.append(self._players[k]._chase(view, *pos[k], sticky[k]))
+            else:
+                actions.append(self._support(view, style, formation, k, None, pos, sticky[k]))
+        return actions
+
+    def _carrier(self, view, style, formation, k, pos, sticky, env) -> int:
+        s = self.settings
+        x, y = pos[k]
+        if self._receiver is not None:
+            return self._pass_direction or IDLE  # keep the pass's direction until the ball leaves
+        every = s.hold_pass_every if style.get("hold_ball", 0.0) >= 0.5 else s.pass_every
+        if style.get("pass", 0.0) >= 0.5 and self._held >= every:
+            mate = min((j for j in range(len(pos)) if j != k),
+                       key=lambda j: math.hypot(pos[j][0] - x, pos[j][1] - y))
+            mx, my = pos[mate]
+            if s.pass_range[0] <= math.hypot(mx - x, my - y) <= s.pass_range[1] and self._clear(view, x, y, mx, my):
+                face = direction_action(mx - x, my - y)
+                if not sticky[face - 1]:  # sticky bits 0-7 are direction actions 1-8
+                    return face
+                self._receiver, self._pass_direction, self._held = mate, face, 0
+                return A_SHORT_PASS
+        carry_style = dict(style)
+        shot = any(style.get(z, 0.0) >= 0.5 for z in ("shot_goal_area", "shot_penalty_area"))
+        if formation is not None and not shot:
+            carry_style[_FORMATION_AREAS[formation]] = 1.0  # the carrier heads for the formation's third
+        return self._players[k]._carry(view, carry_style, x, y, sticky, env.team_stats(self.team).moves)
+
+    def _support(self, view, style, formation, k, carrier, pos, sticky) -> int:
+        s = self.settings
+        x, y = pos[k]
+        player = self._players[k]
+        if carrier is not None and self._receiver == k:
+            # The pass is being played to us: stand, so that it is aimed where we are.
+            if sticky[STICKY_SPRINT]:
+                return A_RELEASE_SPRINT
+            return A_RELEASE_DIRECTION if sticky[:8].any() else IDLE
+        fx = FORMATION_TARGETS[formation] if formation else None
+        if carrier is not None and style.get("pass", 0.0) >= 0.5:
+            cx, cy = pos[carrier]
+            radius = s.hold_support_distance if style.get("hold_ball", 0.0) >= 0.5 else s.support_distance
+            best, best_score = (cx, cy), -math.inf
+            for sector in range(16):
+                a = sector * math.pi / 8
+                tx, ty = cx + radius * math.cos(a), cy + radius * math.sin(a)
+                if abs(ty) > _TOUCHLINE_Y - 0.04 or abs(tx) > 0.95:
+                    continue
+                clear = min(math.hypot(tx - float(ox), ty - float(oy)) for ox, oy in view.opp_pos)
+                score = (min(clear, 0.2) - 0.3 * math.hypot(tx - x, ty - y)
+                         - (s.formation_weight * abs(tx - fx) if fx is not None else 0.0))
+                if score > best_score:
+                    best, best_score = (tx, ty), score
+            return player._go_to(best, x, y, sticky)
+        if carrier is not None:
+            # Level with the carrier (or at the formation's x), on the other side of the pitch's long axis.
+            return player._go_to((fx if fx is not None else pos[carrier][0], -0.5 * pos[carrier][1]), x, y, sticky)
+        return player._go_to((fx if fx is not None else x, y), x, y, sticky)
+
+    def _clear(self, view, x: float, y: float, mx: float, my: float) -> bool:
+        """No opponent within the lane clearance of the segment from (x, y) to (mx, my)."""
+        vx, vy = mx - x, my - y
+        length2 = vx * vx + vy * vy or 1.0
+        for ox, oy in view.opp_pos:
+            t = ((float(ox) - x) * vx + (float(oy) - y) * vy) / length2
+            gap = math.hypot(float(ox) - (x + t * vx), float(oy) - (y + t * vy))
+            if 0.0 < t < 1.0 and gap < self.settings.lane_clearance:
+                return False
+        return True
