@@ -293,7 +293,7 @@ class TeamSettings:
 
     pass_every: int = 8
     """With Pass asked, the carrier keeps the ball this many steps before it looks for a pass..."""
-    hold_pass_every: int = 25
+    hold_pass_every: int = 20
     """...and this many when Hold Ball is asked too (the ball is nobody's while a pass is in flight)."""
     pass_range: tuple[float, float] = (0.06, 0.4)
     """It passes only to a teammate this far away..."""
@@ -305,6 +305,10 @@ class TeamSettings:
     """...and this near when Hold Ball is asked too (a short pass is in flight a few steps only)."""
     formation_weight: float = 2.0
     """The support spot's cost per unit of distance along x from the asked formation's target."""
+    pincer: bool = True
+    """Against an opposing carrier the player not chasing goal-side runs straight at the ball."""
+    offside_margin: float = 0.02
+    """The teammate waits for a pass at least this far short of the offside line."""
     spread_y: float = 0.12
     """With only a formation asked the two players stand this far either side of the pitch's long axis."""
     player: PlayerSettings | None = None
@@ -386,7 +390,17 @@ class TeamStylePlayer:
             chaser = int(np.argmin([math.hypot(bx - x, by - y) for x, y in pos]))
         actions = []
         for k in range(n):
-            if k == chaser or view.owner == OWNER_OPP:
+            if k == chaser:
+                actions.append(self._players[k]._chase(view, *pos[k], sticky[k]))
+            elif view.owner == OWNER_OPP and self.settings.pincer:
+                # The other player goes straight at the ball, while the chaser blocks the way to our goal.
+                x, y = pos[k]
+                far = math.hypot(bx - x, by - y) > s.sprint_from
+                if far != bool(sticky[k][STICKY_SPRINT]):
+                    actions.append(A_SPRINT if far else A_RELEASE_SPRINT)
+                else:
+                    actions.append(direction_action(bx - x, by - y))
+            elif view.owner == OWNER_OPP:
                 actions.append(self._players[k]._chase(view, *pos[k], sticky[k]))
             else:
                 actions.append(self._support(view, style, formation, k, None, pos, sticky[k]))
@@ -427,11 +441,13 @@ class TeamStylePlayer:
         if carrier is not None and style.get("pass", 0.0) >= 0.5:
             cx, cy = pos[carrier]
             radius = s.hold_support_distance if style.get("hold_ball", 0.0) >= 0.5 else s.support_distance
-            best, best_score = (cx, cy), -math.inf
+            # Onside: no nearer the goal line than both the ball and the second-last opponent.
+            line = max(sorted(float(ox) for ox, _ in view.opp_pos)[-2], float(view.ball[0])) - s.offside_margin
+            best, best_score = (min(cx, line), cy), -math.inf
             for sector in range(16):
                 a = sector * math.pi / 8
                 tx, ty = cx + radius * math.cos(a), cy + radius * math.sin(a)
-                if abs(ty) > _TOUCHLINE_Y - 0.04 or abs(tx) > 0.95:
+                if abs(ty) > _TOUCHLINE_Y - 0.04 or abs(tx) > 0.95 or tx > line:
                     continue
                 clear = min(math.hypot(tx - float(ox), ty - float(oy)) for ox, oy in view.opp_pos)
                 score = (min(clear, 0.2) - 0.3 * math.hypot(tx - x, ty - y)
