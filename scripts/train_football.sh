@@ -26,9 +26,11 @@
 # thread (THREADS=1: with 2 it contends with the workers for the 2 cores); OVERLAP=false THREADS=2 is the
 # recipe before 2026-12-21.
 # Resume the 2026-12-15/17 v1 runs with ENVS=2 (docs/training.md).
-# 5v5 v1 (the lead-change win term, docs/football.md) trains with gamma 0.999, the per-term critic and half
-# of the episodes on evaluation-like styles, in self-play against a snapshot pool and the built-in AI
-# (TrainConfig.selfplay). ENV_VERSION=0 gives the recipe of the shipped v0 policies.
+# 5v5 v1 (the lead-change win term, docs/football.md) trains with gamma 0.999, the per-term critic with each
+# term's advantage divided by the root of its spread (ADV_NORM=power; since 2026-12-21: under per_term, the
+# setting of the 2026-12-18 run in checkpoints/grf-5v5-v1, which a resume of it must give, the team stopped
+# shooting by update 150) and half of the episodes on evaluation-like styles, in self-play against a snapshot
+# pool and the built-in AI (TrainConfig.selfplay). ENV_VERSION=0 gives the recipe of the shipped v0 policies.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SCENARIO="${SCENARIO:?set SCENARIO to grf-single-player, grf-two-player or grf-5v5}"
@@ -46,7 +48,7 @@ if [ "$VERSION" = 0 ]; then
 elif [ "$SCENARIO" = grf-5v5 ]; then
   # 3,000-step matches: gamma 0.999 (the paper's; a 1,000-step horizon) with the lead-change win term of v1.
   RECIPE=(--ppo.gamma 0.999 --ppo.entropy_coef 0.02 --ppo.entropy_coef_final 0.01 --ppo.entropy_anneal_updates 300
-          --critic.per_term true --critic.advantage_norm "${ADV_NORM:-per_term}" --critic.advantage_power "${ADV_POWER:-0.5}"
+          --critic.per_term true --critic.advantage_norm "${ADV_NORM:-power}" --critic.advantage_power "${ADV_POWER:-0.5}"
           --styles.eval_share 0.5)
 else
   # v2 pays a shot from the asked zone in its own scale: per-term standardisation discards it (the shots
