@@ -1,4 +1,7 @@
-"""A scripted single-player footballer that follows every style parameter: a teacher for imitation.
+"""Scripted footballers that follow every style parameter: teachers for imitation.
+
+:class:`TeamStylePlayer` (at the end) plays the two outfield players of the two-player drill with the
+same carrier rules plus formation, passing and support; the rest of this docstring is the single player's.
 
 :class:`StylePlayer` plays ``team_0``'s one outfield player of the
 single-player scenario from the env's latest :class:`~envs.football.team_view.TeamView`
