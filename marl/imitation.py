@@ -178,7 +178,7 @@ class Imitation:
             result = a.step(actions)
             for slot in live:
                 rows[slot]["rewards"].append(result.term_rewards[slot] if self.config.critic.per_term
-                                             else result.rewards[slot])
+                                             else result.rewards[slot:slot + 1])  # (K,) or the scalar critic's (1,)
             arrays = result.arrays
             if result.done:
                 break

@@ -163,3 +163,17 @@ def test_imitate_labels_both_players_of_the_two_player_drill(tmp_path):
     line = json.loads((run / "imitation.jsonl").read_text())
     assert line["states"] == 2 * line["steps"] > 0  # both agents play every step of the drill
     assert load_inference_policy(run).env_version == 1
+
+
+def test_a_scalar_critic_learns_one_return_column_per_state(tmp_path):
+    # Without the per-term critic each state's return is one value, as the scalar value head predicts.
+    config = TrainConfig.for_scenario("highway", env_version=2, seed=3, **{"styles.traffic_vehicles": 5,
+                                                                             "network.hidden": 16})
+    job = Imitation(config, tmp_path / "scalar", ImitationConfig(rounds=1, episodes=1, epochs=1))
+    try:
+        job.run()
+        returns = np.concatenate(job._data["returns"])
+        assert returns.shape == (job.history[0]["states"], 1)
+        assert np.isfinite(job.history[0]["value_loss"])
+    finally:
+        job.close()
