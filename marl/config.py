@@ -42,7 +42,7 @@ class PPOConfig:
     """Updates over which the entropy weight goes from entropy_coef to entropy_coef_final (0: constant entropy_coef)."""
     teacher_coef: float = 0.0
     """Kickstarting (docs/training.md): weight of the cross-entropy between the policy and the scenario's scripted
-    teacher's action at the states the policy visits, added to the loss (0: off; one-agent scenarios with a teacher)."""
+    teacher's action at the states the policy visits, added to the loss (0: off; scenarios with a teacher)."""
     teacher_coef_final: float = 0.0
     """Its weight after ``teacher_anneal_updates`` updates (linear in between)."""
     teacher_anneal_updates: int = 0
