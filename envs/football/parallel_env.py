@@ -209,8 +209,7 @@ class FootballStyleEnv(ParallelEnv):
 
     def _asks_for_a_shot(self) -> bool:
         shots = [group for group in self.spec.groups if group.name == "shot_type"]
-        style = self._styles[self._team_slice[0]][0]
-        return any(style[self.spec.index(option)] >= 0.5 for group in shots for option in group.options)
+        return any(self._asks_for(option) for group in shots for option in group.options)
 
     def _asks_for(self, param: str) -> bool:
         """Whether team_0's style switches the Bool parameter ``param`` on."""

@@ -436,10 +436,7 @@ class TeamStylePlayer:
         x, y = pos[k]
         player = self._players[k]
         if carrier is not None and self._receiver == k:
-            # The pass is being played to us: stand, so that it is aimed where we are.
-            if sticky[STICKY_SPRINT]:
-                return A_RELEASE_SPRINT
-            return A_RELEASE_DIRECTION if sticky[:8].any() else IDLE
+            return player._go_to((x, y), x, y, sticky)  # the pass is played to us: stand, so it is aimed here
         fx = FORMATION_TARGETS[formation] if formation else None
         if carrier is not None and style.get("pass", 0.0) >= 0.5:
             cx, cy = pos[carrier]
