@@ -82,12 +82,14 @@ class UpdateLog:
 
 
 # Settings a resumed run may change: how far it goes, where and how it collects, the curricula (which starts,
-# how much traffic, which styles new episodes draw), and how the policy's advantage weighs the critic's terms
-# (the networks stay the same). An adaptive share turned on at a resume starts its success record afresh.
+# how much traffic, which styles new episodes draw, which opponents new 5v5 matches draw), and how the policy's
+# advantage weighs the critic's terms (the networks stay the same). An adaptive share turned on at a resume
+# starts its success record afresh.
 RESUMABLE_CHANGES = ("updates", "log_every", "torch_threads", "rollout.step_timeout_s", "rollout.backend",
                      "rollout.ray_address", "rollout.overlap",
                      "styles.attack_start_share", "styles.pass_start_share", "styles.traffic_vehicles", "styles.empty_road",
                      "styles.eval_share", "styles.adaptive_share",
+                     "selfplay.latest_prob", "selfplay.builtin_prob", "selfplay.builtin_difficulties",
                      "critic.advantage_norm", "critic.advantage_power")
 
 

@@ -356,6 +356,31 @@ def test_5v5_resumed_from_a_sigint_checkpoint_equals_the_uninterrupted_run(tmp_p
     _assert_same_state(whole, resumed)
 
 
+def test_a_resume_may_change_the_opponent_mix_of_new_matches(tmp_path, short_5v5_matches, capsys):
+    """The opponent mix is a curriculum (issue 17: the built-in AI at 0.05, then harder): a resume may change
+    which opponents new matches draw, and every match started after it draws from the new mix. The pool's size
+    stays, as a smaller one would drop snapshots."""
+    first, _ = _train_5v5(tmp_path, updates=2)
+    before = {name: record.games for name, record in first.pool.records.items()}
+    mix = {"selfplay.latest_prob": 0.0, "selfplay.builtin_prob": 1.0, "selfplay.builtin_difficulties": (0.05,)}
+    config = TrainConfig.for_scenario("grf-5v5", **{**FIVE_SMALL, **mix}, updates=4)
+    trainer = Trainer(config, tmp_path, resume=True, tensorboard=False)
+    try:
+        trainer.run(progress=False)
+    finally:
+        trainer.close()
+    after = {name: record.games for name, record in trainer.pool.records.items()}
+    new_games = {name: games - before.get(name, 0) for name, games in after.items() if games > before.get(name, 0)}
+    assert list(new_games) == ["builtin:0.05"] and new_games["builtin:0.05"] >= 2
+    assert json.loads((tmp_path / "config.json").read_text())["selfplay"]["builtin_difficulties"] == [0.05]
+    err = capsys.readouterr().err
+    assert "--resume: selfplay.builtin_prob was 0.3, now 1.0" in err
+    assert "--resume: selfplay.builtin_difficulties was (0.05, 1.0), now (0.05,)" in err
+    smaller = TrainConfig.for_scenario("grf-5v5", **{**FIVE_SMALL, "selfplay.pool_size": 1}, updates=4)
+    with pytest.raises(ValueError, match=r"selfplay\.pool_size was 2, now 1"):
+        Trainer(smaller, tmp_path, resume=True, tensorboard=False)
+
+
 def _train_5v5(run_dir, updates, resume=False, overlap=False):
     config = TrainConfig.for_scenario("grf-5v5", **FIVE_SMALL, updates=updates, **{"rollout.overlap": overlap})
     trainer = Trainer(config, run_dir, resume=resume, tensorboard=False)
