@@ -485,6 +485,7 @@ FIVE_V_FIVE_SCENARIO = register_scenario(Scenario(
         "A match runs for 3000 steps."
     ),
     tactics=TACTICS, opponents=("builtin_ai", "policy"), self_play=True, max_steps=3000,
+    teacher="envs.football.teacher:SquadTeacher",
 ))
 
 BUILTIN = MappingProxyType({s.name: s for s in (HIGHWAY_SCENARIO, SINGLE_PLAYER_SCENARIO, TWO_PLAYER_SCENARIO,

@@ -61,7 +61,7 @@ class EnvGroup:
     ``env_kwargs`` go to the envs, except four that are the worker's:
     ``env_version`` (which version of the scenario's env to build),
     ``teacher`` (true: label every step with the scenario's scripted teacher's
-    action, for kickstarting; scenarios whose every agent is the learner's),
+    action, for kickstarting; in 5v5 for both teams, so the learner's team_1 too),
     ``style_eval_share`` (the share of new episodes whose style the worker draws
     evaluation-like, :meth:`envs.styles.StyleGenerator.sample_eval_like`) and
     ``style_adaptive_share`` (the share drawn by the learner's lag weights,
@@ -83,9 +83,6 @@ class EnvGroup:
             from marl.imitation import load_teacher, teacher_actions
 
             self._teacher_labels = teacher_actions
-            if (np.asarray(probe.slot_team) != 0).any():
-                raise ValueError(f"{scenario} has agents on both teams; a scripted teacher plays scenarios whose every "
-                                 "agent is the learner's")
             self.teachers = [load_teacher(scenario) for _ in range(n_envs)]
         self.term_names = tuple(probe.term_names)
         self.n_slots, self.slot_ids, self.slot_team = probe.n_slots, probe.slot_ids, probe.slot_team

@@ -64,6 +64,10 @@ class ImitationConfig:
     learning_rate: float = 1e-3
     value_coef: float = 0.5
     """Weight of the critic's loss beside the policy's cross-entropy."""
+    opponent: str = "agents"
+    """5v5: ``agents`` (the teacher, or the policy, plays both teams, each with its own style) or
+    ``builtin:<difficulty>`` (team_0 against gfootball's AI at that difficulty). The other scenarios always
+    play the built-in AI (or none) and take ``agents``."""
     balance: float = 0.0
     """Each teacher action's states weighted by its share of all the labels to the power -balance: 0 the plain
     cross-entropy, 1 every action alike (a driver's rare brakes and escapes count more)."""
@@ -77,6 +81,14 @@ class ImitationConfig:
             raise ValueError("learning_rate must be positive and value_coef at least 0")
         if not 0.0 <= self.balance <= 1.0:
             raise ValueError(f"balance must lie in [0, 1], got {self.balance}")
+        if self.opponent != "agents":
+            kind, _, difficulty = self.opponent.partition(":")
+            try:
+                level = float(difficulty)
+            except ValueError:
+                level = -1.0
+            if kind != "builtin" or not 0.0 <= level <= 1.0:
+                raise ValueError(f"opponent must be 'agents' or 'builtin:<difficulty in [0, 1]>', got {self.opponent!r}")
 
 
 def load_teacher(scenario: str) -> Any:
@@ -92,12 +104,15 @@ def load_teacher(scenario: str) -> Any:
 
 
 def teacher_actions(teacher: Any, env: Any, n_slots: int) -> np.ndarray:
-    """The teacher's action for each of the env's ``n_slots`` agents, in its agent order: a one-agent teacher's
-    ``act`` returns an action, a team's (:class:`envs.football.teacher.TeamStylePlayer`) one per agent."""
+    """The teacher's action for each of the ``n_slots`` slots, in the env's agent order: a one-agent teacher's
+    ``act`` returns an action, a team's (:class:`envs.football.teacher.TeamStylePlayer`) one per agent. A 5v5
+    env against the built-in AI has only team_0's agents, the first slots: the others get idle (no agent acts
+    in them)."""
     actions = np.atleast_1d(np.asarray(teacher.act(env), dtype=np.int64))
-    if actions.shape != (n_slots,):
-        raise ValueError(f"the teacher gave {actions.size} actions for {n_slots} agents")
-    return actions
+    agents = len(getattr(getattr(env, "inner", env), "possible_agents", ())) or n_slots
+    if actions.shape != (min(agents, n_slots),):
+        raise ValueError(f"the teacher gave {actions.size} actions for {min(agents, n_slots)} agents")
+    return np.concatenate([actions, np.zeros(n_slots - actions.size, dtype=np.int64)])
 
 
 def discounted_returns(rewards: np.ndarray, gamma: float) -> np.ndarray:
@@ -111,8 +126,8 @@ def discounted_returns(rewards: np.ndarray, gamma: float) -> np.ndarray:
 
 
 class Imitation:
-    """DAgger for scenarios whose agents are all the learner's team (highway, grf-single-player,
-    grf-two-player); see the module docstring."""
+    """DAgger; see the module docstring. In 5v5 self-play (``opponent`` ``agents``) both teams' agents are
+    labelled and learned, as PPO learns them."""
 
     def __init__(self, config: TrainConfig, run_dir: str | Path, imitation: ImitationConfig | None = None,
                  env_kwargs: dict | None = None, teacher_factory: Callable[[], Any] | None = None) -> None:
@@ -125,9 +140,8 @@ class Imitation:
         torch.set_num_threads(config.torch_threads)
         self.teacher = (teacher_factory or (lambda: load_teacher(config.scenario)))()
         self.adapter = make_adapter(config.scenario, config.env_version, **{**config.road_kwargs(), **(env_kwargs or {})})
-        if (np.asarray(self.adapter.slot_team) != 0).any():
-            raise ValueError(f"{config.scenario} has agents on both teams; imitation plays scenarios whose every "
-                             "agent is the learner's (highway, grf-single-player, grf-two-player)")
+        if self.imitation.opponent != "agents" and not get_scenario(config.scenario).self_play:
+            raise ValueError(f"{config.scenario} always plays the built-in AI; give --imitation.opponent agents")
         self.team = get_scenario(config.scenario).learner_team
         a = self.adapter
         torch.manual_seed(config.seed)
@@ -150,7 +164,7 @@ class Imitation:
         styles = None
         if self.rng.random() < self.config.styles.eval_share:
             styles = {self.team: StyleGenerator(a.spec, seed=int(self.rng.integers(2**31))).sample_eval_like()}
-        arrays = a.reset(seed, "agents", styles)
+        arrays = a.reset(seed, self.imitation.opponent, styles)
         self.teacher.reset()
         keys = ("obs", "style", "mask", "state", "action", "rewards")
         rows: list[dict[str, list]] = [{k: [] for k in keys} for _ in range(a.n_slots)]  # per agent, its live steps

@@ -10,7 +10,7 @@ from envs.football.engine import ACTION_NAMES
 from envs.football.metrics import TeamStats
 from envs.football.team_view import team_view
 from envs.football.teacher import PlayerSettings, StylePlayer, direction_action
-from envs.styles import GRF_SINGLE_PLAYER
+from envs.styles import GRF_5V5, GRF_SINGLE_PLAYER
 from tests.football_raw import raw_observation
 
 SPRINT_BIT, DRIBBLE_BIT = 8, 9
@@ -191,5 +191,105 @@ def test_the_two_player_teacher_passes_holds_and_keeps_its_formation_with_legal_
                     break
             stats = adapter.env.team_stats("team_0")
             assert all(episode_succeeded(style, stats).values()), (seed, stats.passes, stats.hold_steps, stats.mean_x)
+    finally:
+        adapter.close()
+
+
+class _Squad(_Pitch):
+    """A 5v5 team's view of a crafted observation, for the squad teacher."""
+
+    spec = GRF_5V5
+    teams = ("team_0",)
+
+    def __init__(self, raw: dict, style: dict[str, float]) -> None:
+        self._view = team_view(raw, 0)
+        self._style = GRF_5V5.to_vector(style, fill_neutral=True)
+
+
+def test_a_pass_the_engine_does_not_play_is_given_up_and_the_carrier_attacks_again():
+    """With Pass 1 the carrier looks for a pass after 6 steps on the ball, faces the one teammate in range
+    and presses short pass, then keeps the pass's direction while the ball leaves. If the engine does not play
+    it (the ball stays at its feet), the pass is given up after ``pass_timeout`` steps and the carrier attacks
+    for 6 steps before it looks again: kept running the pass's way, it had carried the ball into its own goal
+    from the kick-off in development matches."""
+    from envs.football.teacher import SquadSettings, SquadStylePlayer
+
+    facing_mate = _sticky(0)  # the left direction (toward the one teammate in range) is held
+    raw = raw_observation(
+        left=[(-1.0, 0.0), (0.0, 0.0), (-0.2, 0.0), (-0.7, 0.3), (-0.7, -0.3)],
+        right=[(1.0, 0.0), (0.6, 0.3), (0.6, -0.3), (0.7, 0.35), (0.7, -0.35)],
+        ball=(0.0, 0.0, 0.1), owned_team=0, owned_player=1, left_sticky=[facing_mate] + [[0] * 10] * 3)
+    pitch = _Squad(raw, {"pass": 1.0, "hold_ball": 0.0, "goal": 1.0})
+    settings = SquadSettings()
+    team = SquadStylePlayer(settings)
+    carrier = [ACTION_NAMES[team.act(pitch)[0]] for _ in range(6 + settings.pass_timeout + 6)]
+    assert carrier[:5] == ["right"] * 5  # toward the penalty area
+    assert carrier[5] == "short_pass"
+    assert carrier[6:6 + settings.pass_timeout] == ["left"] * settings.pass_timeout
+    assert carrier[6 + settings.pass_timeout:] == ["right"] * 5 + ["short_pass"]
+
+
+def _short_5v5_v1(monkeypatch, steps: int) -> None:
+    import dataclasses
+
+    from envs.football.scenarios import FIVE_V_FIVE_V1, episode_plan
+
+    monkeypatch.setattr(episode_plan(FIVE_V_FIVE_V1), "scenario", dataclasses.replace(FIVE_V_FIVE_V1, game_duration=steps))
+
+
+def test_the_5v5_teacher_plays_both_teams_in_self_play_with_legal_actions(monkeypatch):
+    """In self-play the teacher gives each of the 8 agents an action that its mask allows, each team from its
+    own side of the pitch; with Pass 1 both teams pass."""
+    from envs.football.teacher import SquadTeacher
+    from marl.adapters import make_adapter
+    from marl.imitation import teacher_actions
+
+    _short_5v5_v1(monkeypatch, 500)
+    adapter = make_adapter("grf-5v5", 1)
+    teacher = SquadTeacher()
+    style = GRF_5V5.to_vector({"pass": 1.0}, fill_neutral=True)
+    try:
+        arrays = adapter.reset(0, "agents", {"team_0": style, "team_1": style})
+        teacher.reset()
+        while True:
+            actions = teacher_actions(teacher, adapter.env, adapter.n_slots)
+            assert all(arrays.mask[k][a] for k, a in enumerate(actions)), actions
+            result = adapter.step(actions)
+            arrays = result.arrays
+            if result.done:
+                break
+        metrics = result.summary.metrics
+        assert metrics["team_0"]["passes"] > 0 and metrics["team_1"]["passes"] > 0, metrics
+    finally:
+        adapter.close()
+
+
+def test_the_5v5_teacher_against_the_builtin_ai_follows_formation_and_pass(monkeypatch):
+    """Against the built-in AI (team_0's 4 agents; ``teacher_actions`` fills the other 4 slots with idle) the
+    team stands higher at Formation 1 than at 0 and passes more at Pass 1 than at 0, in 400-step matches."""
+    from envs.football.teacher import SquadTeacher
+    from marl.adapters import make_adapter
+    from marl.imitation import teacher_actions
+
+    _short_5v5_v1(monkeypatch, 400)
+    adapter = make_adapter("grf-5v5", 1)
+    teacher = SquadTeacher()
+
+    def play(style: dict[str, float]) -> dict:
+        arrays = adapter.reset(3, "builtin:0.05", {"team_0": GRF_5V5.to_vector(style, fill_neutral=True)})
+        teacher.reset()
+        while True:
+            actions = teacher_actions(teacher, adapter.env, adapter.n_slots)
+            assert list(actions[4:]) == [0] * 4 and all(arrays.mask[k][a] for k, a in enumerate(actions[:4]))
+            result = adapter.step(actions)
+            arrays = result.arrays
+            if result.done:
+                return result.summary.metrics["team_0"]
+
+    try:
+        deep, high = play({"formation": 0.0}), play({"formation": 1.0})
+        assert high["formation"] > deep["formation"] + 0.1, (deep["formation"], high["formation"])
+        few, many = play({"pass": 0.0}), play({"pass": 1.0})
+        assert many["passes"] > few["passes"] + 3, (few["passes"], many["passes"])
     finally:
         adapter.close()

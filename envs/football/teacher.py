@@ -470,3 +470,235 @@ class TeamStylePlayer:
             if 0.0 < t < 1.0 and gap < self.settings.lane_clearance:
                 return False
         return True
+
+
+# --------------------------------------------------------------------------- 5v5
+def _lerp(low: float, high: float, t: float) -> float:
+    return low + (high - low) * min(max(t, 0.0), 1.0)
+
+
+@dataclass
+class SquadSettings:
+    """The 5v5 teacher's margins (pitch units, steps); each style Float moves a margin between its two ends."""
+
+    formation_x: tuple[float, float] = (-0.55, 0.4)
+    """The team's line along the pitch at Formation 0 and 1 (Table 12's formation is the outfield mean x)..."""
+    follow_ball: float = 0.35
+    """...moved this share of the ball's x toward it."""
+    spread_y: tuple[float, float] = (0.08, 0.3)
+    """How far the wide players stand from the pitch's long axis at Spacing 0 and 1..."""
+    depth: tuple[float, float] = (0.05, 0.2)
+    """...and how far ahead of and behind the line the front and back players stand."""
+    pass_every: tuple[float, float] = (70.0, 6.0)
+    """Steps on the ball before the carrier looks for a pass, at Pass 0 and 1 (Hold Ball 1 doubles them)..."""
+    pressed_pass: float = 0.05
+    """...and, at any Pass above 0, as soon as an opponent is nearer than this."""
+    pass_range: tuple[float, float] = (0.08, 0.45)
+    """It passes only to a teammate this far away, with no opponent within ``lane_clearance`` of the line."""
+    lane_clearance: float = 0.04
+    pass_timeout: int = 6
+    """A pass the engine has not played this many steps after it was pressed is given up (the carrier would
+    otherwise keep running the pass's way)."""
+    shoot_from_goal: float = 0.3
+    """At Goal from this on (or a Shot Type asked) the carrier heads for a shot zone and shoots; below it, for
+    the front of the formation's line, and keeps the ball there."""
+    pressers: tuple[float, float] = (1.0, 3.0)
+    """Players who go for an opposing carrier at Get Possession 0 and 1 (the rest keep their spots)."""
+    last_man_from: float = 0.6
+    """At Lose Goal from this on one player stays back as the last defender, at ``last_man_x``."""
+    last_man_x: float = -0.7
+    offside_margin: float = 0.02
+    player: PlayerSettings | None = None
+    """Each player's margins (None: :class:`PlayerSettings`' own); the team's default weighs the clearance from
+    opponents 0.3 (1.5 in the drills): among five of them the carrier otherwise turns back toward its own goal."""
+
+
+class SquadStylePlayer:
+    """The 5v5 teacher: one team's four outfield players by rule (gfootball's AI keeps goal), following each
+    style Float in proportion and the Shot and Move Type options.
+
+    * **Formation** sets the team's line along the pitch (``formation_x``, following the ball by
+      ``follow_ball``); **Spacing** how wide and deep the players stand about it.
+    * **Get Possession**: that many players (``pressers``) go for an opposing carrier, the nearest goal-side,
+      the others straight at the ball; the rest keep their spots. A loose ball is chased by the nearest.
+    * With the ball the carrier plays the single-player teacher's carry (:class:`StylePlayer`): toward the asked
+      shot zone and shooting (the penalty area when none is asked) at **Goal** from ``shoot_from_goal``, else to
+      the front of the line and circling there; in the asked **Move Type**.
+    * **Pass** (and **Hold Ball**, against it) sets how long the carrier keeps the ball before it passes to the
+      most forward teammate in range with a clear lane; under pressure it passes at once. The receiver stands
+      still for the pass, then runs to the ball.
+    * **Lose Goal** from ``last_man_from``: one player stays back as the last defender.
+
+    ``team`` is ``team_0`` or ``team_1`` (each team's view is in its own frame). ``act(env)`` returns one action
+    per agent of the team; every action is legal under the env's action mask.
+    """
+
+    def __init__(self, settings: SquadSettings | None = None, team: str = "team_0") -> None:
+        self.settings = settings or SquadSettings(player=PlayerSettings(clearance_weight=0.3))
+        self.team = team
+        self._players: list[StylePlayer] = []
+        self.reset()
+
+    def reset(self) -> None:
+        for player in self._players:
+            player.reset()
+        self._held = 0
+        self._receiver: int | None = None
+        self._pass_direction: int | None = None
+        self._pass_steps = 0  # steps since the pass was pressed
+
+    def act(self, env: Any) -> list[int]:
+        env = getattr(env, "inner", env)
+        view = env.team_view(self.team)
+        spec = env.spec
+        values = env.style(f"{self.team}_player_0")
+        style = {name: float(values[spec.index(name)]) for name in spec.names}
+        n = len(view.controlled)
+        while len(self._players) < n:
+            self._players.append(StylePlayer(self.settings.player))
+        me = [int(c) for c in view.controlled]
+        pos = [(float(view.own_pos[m][0]), float(view.own_pos[m][1])) for m in me]
+        sticky = [view.sticky[k] > 0 for k in range(n)]
+        carrier = next((k for k in range(n) if view.owner == OWNER_OWN and view.owner_player == me[k]), None)
+        if self._receiver is not None:
+            self._pass_steps += 1
+            being_played = carrier is not None and carrier != self._receiver
+            if (not being_played and (carrier is not None or view.owner == OWNER_OPP or view.game_mode != 0)) or (
+                    being_played and self._pass_steps > self.settings.pass_timeout):
+                self._receiver = None  # the pass arrived or is lost, or the engine did not play it
+                self._held = 0  # (then the carrier plays on for as long as before it looks again)
+        spots = self._spots(view, style, n, carrier, pos)
+        if carrier is None:
+            self._held = 0
+            return self._without_ball(view, style, pos, sticky, spots)
+        self._held += 1
+        actions = []
+        for k in range(n):
+            if k == carrier:
+                actions.append(self._carrier(view, style, k, pos, sticky[k], env))
+            elif self._receiver == k:
+                actions.append(self._players[k]._go_to(pos[k], *pos[k], sticky[k]))  # stand: the pass aims here
+            else:
+                actions.append(self._players[k]._go_to(spots[k], *pos[k], sticky[k]))
+        return actions
+
+    def _line(self, view, style) -> float:
+        s = self.settings
+        return _lerp(*s.formation_x, style.get("formation", 0.5)) + s.follow_ball * float(view.ball[0])
+
+    def _spots(self, view, style, n, carrier, pos) -> list[tuple[float, float]]:
+        """Each player's place in the shape: front, two wide, back about the line, by distance order."""
+        s = self.settings
+        line = self._line(view, style)
+        wide = _lerp(*s.spread_y, style.get("spacing", 0.5))
+        deep = _lerp(*s.depth, style.get("spacing", 0.5))
+        by = float(view.ball[1])
+        offside = max(sorted(float(ox) for ox, _ in view.opp_pos)[-2], float(view.ball[0])) - s.offside_margin
+        shape = [(line + deep, 0.5 * by), (line, by - wide), (line, by + wide), (line - deep, 0.5 * by)]
+        if style.get("lose_goal", 0.0) >= s.last_man_from:
+            shape[-1] = (s.last_man_x, 0.3 * by)
+        shape = [(max(min(x, offside, 0.9), -0.9), max(min(y, _TOUCHLINE_Y - 0.04), -_TOUCHLINE_Y + 0.04))
+                 for x, y in shape]
+        # Players take the spots in order of their own x (the most forward takes the front spot), which keeps
+        # each on one spot while the shape moves.
+        order = sorted(range(n), key=lambda k: -pos[k][0])
+        spots: list[tuple[float, float]] = [pos[k] for k in range(n)]
+        for rank, k in enumerate(order):
+            spots[k] = shape[min(rank, len(shape) - 1)]
+        return spots
+
+    def _without_ball(self, view, style, pos, sticky, spots) -> list[int]:
+        s = self.settings
+        n = len(pos)
+        ps = self._players[0].settings
+        bx = float(view.ball[0] + ps.ball_lead_steps * view.ball_dir[0])
+        by = float(view.ball[1] + ps.ball_lead_steps * view.ball_dir[1])
+        near = sorted(range(n), key=lambda k: math.hypot(bx - pos[k][0], by - pos[k][1]))
+        if self._receiver is not None and view.owner == OWNER_NONE:
+            near.remove(self._receiver)
+            near.insert(0, self._receiver)  # our pass in flight: its receiver goes for it
+        count = 1
+        if view.owner == OWNER_OPP:
+            count = int(round(_lerp(*s.pressers, style.get("get_possession", 0.5))))
+        last_man = style.get("lose_goal", 0.0) >= s.last_man_from
+        chasers = [k for k in near if not (last_man and spots[k][0] == s.last_man_x)][:count]
+        actions = []
+        for k in range(n):
+            x, y = pos[k]
+            if k == chasers[0]:
+                actions.append(self._players[k]._chase(view, x, y, sticky[k]))
+            elif k in chasers:
+                far = math.hypot(bx - x, by - y) > ps.sprint_from
+                if far != bool(sticky[k][STICKY_SPRINT]):
+                    actions.append(A_SPRINT if far else A_RELEASE_SPRINT)
+                else:
+                    actions.append(direction_action(bx - x, by - y))
+            else:
+                actions.append(self._players[k]._go_to(spots[k], x, y, sticky[k]))
+        return actions
+
+    def _carrier(self, view, style, k, pos, sticky, env) -> int:
+        s = self.settings
+        x, y = pos[k]
+        if self._receiver is not None:
+            return self._pass_direction or IDLE
+        passing = style.get("pass", 0.5)
+        every = _lerp(*s.pass_every, passing) * (1.0 + style.get("hold_ball", 0.5))
+        pressed = StylePlayer._nearest_opponent(view, x, y) < s.pressed_pass
+        if passing > 0.0 and (self._held >= every or pressed):
+            mates = [j for j in range(len(pos)) if j != k
+                     and s.pass_range[0] <= math.hypot(pos[j][0] - x, pos[j][1] - y) <= s.pass_range[1]
+                     and self._clear(view, x, y, *pos[j])]
+            if mates:
+                mate = max(mates, key=lambda j: pos[j][0])
+                face = direction_action(pos[mate][0] - x, pos[mate][1] - y)
+                if not sticky[face - 1]:
+                    return face
+                self._receiver, self._pass_direction, self._held, self._pass_steps = mate, face, 0, 0
+                return A_SHORT_PASS
+        carry_style = {name: value for name, value in style.items() if name.startswith("move_")}
+        zones = [z for z in ("shot_goal_area", "shot_penalty_area") if style.get(z, 0.0) >= 0.5]
+        if zones or style.get("goal", 0.5) >= s.shoot_from_goal:
+            carry_style[zones[-1] if zones else "shot_penalty_area"] = 1.0
+        else:
+            line = self._line(view, style)
+            third = "front" if line >= 1 / 3 else "middle" if line >= -1 / 3 else "back"
+            carry_style[f"area_x_{third}"] = 1.0
+        player = self._players[k]
+        if player._after_shot > 0:
+            player._after_shot -= 1
+            return direction_action(1.0 - x, -y)
+        return player._carry(view, carry_style, x, y, sticky, env.team_stats(self.team).moves)
+
+    def _clear(self, view, x: float, y: float, mx: float, my: float) -> bool:
+        vx, vy = mx - x, my - y
+        length2 = vx * vx + vy * vy or 1.0
+        for ox, oy in view.opp_pos:
+            t = ((float(ox) - x) * vx + (float(oy) - y) * vy) / length2
+            gap = math.hypot(float(ox) - (x + t * vx), float(oy) - (y + t * vy))
+            if 0.0 < t < 1.0 and gap < self.settings.lane_clearance:
+                return False
+        return True
+
+
+class SquadTeacher:
+    """The 5v5 teacher for every agent of the env: a :class:`SquadStylePlayer` for each of its teams (``team_0``
+    alone against the built-in AI, both in self-play). ``act(env)`` returns one action per agent in the env's
+    agent order."""
+
+    def __init__(self, settings: SquadSettings | None = None) -> None:
+        self.settings = settings
+        self._teams: dict[str, SquadStylePlayer] = {}
+
+    def reset(self) -> None:
+        for player in self._teams.values():
+            player.reset()
+
+    def act(self, env: Any) -> list[int]:
+        inner = getattr(env, "inner", env)
+        actions: list[int] = []
+        for team in inner.teams:
+            if team not in self._teams:
+                self._teams[team] = SquadStylePlayer(self.settings, team=team)
+            actions += self._teams[team].act(inner)
+        return actions
