@@ -18,3 +18,17 @@ def ray_session():
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     yield ray
     ray.shutdown()
+
+
+@pytest.fixture
+def scenario_without_teacher():
+    """The name of a registered scenario with no scripted teacher (docs/extending.md's example drill; every
+    scenario of the paper has one), unregistered afterwards."""
+    from envs import scenarios
+    from tests import example_scenario
+
+    example_scenario.register()
+    try:
+        yield example_scenario.NAME
+    finally:
+        scenarios.unregister_scenario(example_scenario.NAME)

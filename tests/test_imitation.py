@@ -74,9 +74,14 @@ def load_inference_policy_from(job: Imitation):
     return InferencePolicy(job.net, "highway", env_version=2)
 
 
-def test_refusals_name_the_problem(tmp_path):
-    with pytest.raises(ValueError, match="no scripted teacher.*highway, grf-single-player, grf-two-player"):
-        Imitation(TrainConfig.for_scenario("grf-5v5", env_version=1), tmp_path / "a")
+def test_refusals_name_the_problem(tmp_path, scenario_without_teacher):
+    with pytest.raises(ValueError, match="no scripted teacher.*highway, grf-single-player, grf-two-player, grf-5v5"):
+        Imitation(TrainConfig.for_scenario(scenario_without_teacher), tmp_path / "a")
+    with pytest.raises(ValueError, match="opponent must be 'agents' or 'builtin:<difficulty in"):
+        ImitationConfig(opponent="builtin:2").validate()
+    with pytest.raises(ValueError, match="grf-single-player always plays the built-in AI; give --imitation.opponent"):
+        Imitation(TrainConfig.for_scenario("grf-single-player", env_version=1), tmp_path / "c",
+                  ImitationConfig(opponent="builtin:0.05"))
     run = tmp_path / "b"
     assert main(["imitate", *SMALL, "--run-dir", str(run), "--rounds", "1", "--episodes", "1", "--epochs", "1"]) == 0
     with pytest.raises(ValueError, match="already holds a policy"):
@@ -113,7 +118,7 @@ def test_balance_lifts_a_rare_teacher_action_to_its_weighted_share(tmp_path, bal
     assert float(probs[3] + probs[4]) > 0.97
 
 
-def test_the_teacher_plays_as_a_policy_through_play_as_it_drives_the_env_directly():
+def test_the_teacher_plays_as_a_policy_through_play_as_it_drives_the_env_directly(scenario_without_teacher):
     from envs.scenarios import get_scenario
     from marl.play import play
     from marl.policy import load_policy
@@ -134,7 +139,7 @@ def test_the_teacher_plays_as_a_policy_through_play_as_it_drives_the_env_directl
     assert result.steps == steps and through_play == direct.team_stats().as_dict()
     assert through_play["average_speed_mps"] > 26.0  # Speed 1 on a light road: the driver's own drive
     with pytest.raises(ValueError, match="no scripted teacher"):
-        load_policy("teacher", "grf-5v5")
+        load_policy("teacher", scenario_without_teacher)
 
 
 HIGHWAY_STYLE = [1.0, 0.5, 0.5, 0.0, 0.0, 0.0]  # Speed 1, the rest neutral
@@ -163,6 +168,28 @@ def test_imitate_labels_both_players_of_the_two_player_drill(tmp_path):
     line = json.loads((run / "imitation.jsonl").read_text())
     assert line["states"] == 2 * line["steps"] > 0  # both agents play every step of the drill
     assert load_inference_policy(run).env_version == 1
+
+
+@pytest.mark.parametrize("opponent, agents", [("agents", 8), ("builtin:0.05", 4)])
+def test_imitate_labels_the_5v5_teams_in_self_play_or_against_the_builtin_ai(tmp_path, monkeypatch, opponent, agents):
+    """DAgger with the 5v5 teacher, in 100-step matches: in self-play both teams' 8 agents are labelled (each team
+    by the teacher from its own side), against the built-in AI team_0's 4."""
+    import dataclasses
+
+    from envs.football.scenarios import FIVE_V_FIVE_V1, episode_plan
+
+    monkeypatch.setattr(episode_plan(FIVE_V_FIVE_V1), "scenario", dataclasses.replace(FIVE_V_FIVE_V1, game_duration=100))
+    config = TrainConfig.for_scenario("grf-5v5", env_version=1, seed=2, **{"critic.per_term": True,
+                                                                             "network.hidden": 16})
+    job = Imitation(config, tmp_path / "five", ImitationConfig(rounds=1, episodes=1, epochs=1, opponent=opponent))
+    try:
+        line = job.run()[0]
+        ids = np.concatenate(job._data["ids"])
+    finally:
+        job.close()
+    assert line["steps"] == 100 and line["states"] == agents * 100
+    assert sorted(np.unique(ids, return_counts=True)[1].tolist()) == [100 * agents // 4] * 4  # ids 0-3, each team's
+    assert load_inference_policy(tmp_path / "five").env_version == 1
 
 
 def test_a_scalar_critic_learns_one_return_column_per_state(tmp_path):

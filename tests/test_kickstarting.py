@@ -92,10 +92,10 @@ def test_the_teacher_weight_follows_its_linear_schedule():
     assert not TrainConfig.for_scenario("highway").uses_teacher
 
 
-def test_a_teacher_weight_is_refused_where_the_scenario_has_no_teacher():
-    config = TrainConfig.for_scenario("grf-5v5")
+def test_a_teacher_weight_is_refused_where_the_scenario_has_no_teacher(scenario_without_teacher):
+    config = TrainConfig.for_scenario(scenario_without_teacher)
     config.ppo.teacher_coef = 0.5
-    with pytest.raises(ValueError, match="grf-5v5's scripted teacher.*highway, grf-single-player, grf-two-player"):
+    with pytest.raises(ValueError, match="grf-run-to-score's scripted teacher.*grf-two-player, grf-5v5"):
         config.validate()
     config = TrainConfig.for_scenario("highway")
     config.ppo.teacher_coef = -1.0
@@ -147,6 +147,27 @@ def test_in_two_player_each_agents_step_carries_the_team_teachers_action_for_it(
     labels, masks, ids = part.arrays["teacher_actions"], part.arrays["mask"], part.arrays["agent_ids"]
     assert labels.shape == (48,) and sorted(set(ids.tolist())) == [0, 1]  # one label per agent and step
     assert masks[np.arange(48), labels].all()  # each a legal action for its own agent
+    assert (labels != part.arrays["actions"]).any()
+
+
+@pytest.mark.parametrize("opponent, learners", [(SELF, 8), ("builtin:0.05", 4)])
+def test_in_5v5_each_learner_step_carries_the_squad_teachers_action_for_it(opponent, learners):
+    """Kickstart labels in 5v5: in self-play both teams' agents are learned and each carries the teacher's action
+    for it (each team from its own side); against the built-in AI team_0's four."""
+    group = EnvGroup("grf-5v5", 1, {"env_version": 1, "teacher": True}, run_seed=5)
+    try:
+        torch.manual_seed(0)
+        probe = group.adapters[0]
+        net = StyleActorCritic(probe.obs_dim, probe.style_dim, probe.n_actions, probe.n_ids, probe.state_dim,
+                               NetworkConfig(hidden=16, style_hidden=8))
+        group.start(0, 0, [opponent], [opponent])
+        part = group.collect(network_meta(net, "grf-5v5", net.config, probe.state_dim), 0, net.state_dict(),
+                             {}, 12, 0.999, 0.95, 4, [[]])
+    finally:
+        group.close()
+    labels, masks = part.arrays["teacher_actions"], part.arrays["mask"]
+    assert labels.shape == (12 * learners,)
+    assert masks[np.arange(len(labels)), labels].all()  # each a legal action for its own agent
     assert (labels != part.arrays["actions"]).any()
 
 

@@ -46,7 +46,7 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
     play = parser.add_argument_group("episodes")
     play.add_argument("--policy", default="random", metavar="PATH_OR_random",
                       help="a checkpoint written by lcmsp train or lcmsp imitate, random (default), or teacher "
-                           "(the scenario's scripted teacher: highway, grf-single-player)")
+                           "(the scenario's scripted teacher: every scenario of the paper has one)")
     play.add_argument("--episodes", type=int, default=1, metavar="K",
                       help="episodes per instruction / setting / target and seed (default 1)")
     play.add_argument("--seeds", type=_int_list, default=[0], metavar="S,S,...",
