@@ -197,6 +197,8 @@ class StylePlayer:
         distance = math.hypot(tx - x, ty - y)
         # Into a shot zone, the last stretch; to an area, the long way there.
         burst = room and (distance < s.burst_distance if zone is not None else distance > s.area_burst_distance)
+        if style.get("move_sprint", 0.0) >= 0.5:
+            burst = True  # 5v5's third Move Type: carry the ball at a sprint
         if sticky[STICKY_SPRINT] and not burst:
             return A_RELEASE_SPRINT
         if burst and not sticky[STICKY_SPRINT]:
@@ -504,6 +506,8 @@ class SquadSettings:
     the front of the formation's line, and keeps the ball there."""
     pressers: tuple[float, float] = (1.0, 3.0)
     """Players who go for an opposing carrier at Get Possession 0 and 1 (the rest keep their spots)."""
+    mixed_move: str = "run"
+    """The move kind when several Move Type options are asked (the one asked when only one is)."""
     last_man_from: float = 0.6
     """At Lose Goal from this on one player stays back as the last defender, at ``last_man_x``."""
     last_man_x: float = -0.7
@@ -656,7 +660,11 @@ class SquadStylePlayer:
                     return face
                 self._receiver, self._pass_direction, self._held, self._pass_steps = mate, face, 0, 0
                 return A_SHORT_PASS
-        carry_style = {name: value for name, value in style.items() if name.startswith("move_")}
+        # One move kind: the only one asked, else ``mixed_move`` if asked, else running (Table 12's baseline asks
+        # all three).
+        kinds = [kind for kind in ("run", "dribble", "sprint") if style.get(f"move_{kind}", 0.0) >= 0.5]
+        kind = kinds[0] if len(kinds) == 1 else s.mixed_move if s.mixed_move in kinds else "run"
+        carry_style = {f"move_{kind}": 1.0}
         zones = [z for z in ("shot_goal_area", "shot_penalty_area") if style.get(z, 0.0) >= 0.5]
         if zones or style.get("goal", 0.5) >= s.shoot_from_goal:
             carry_style[zones[-1] if zones else "shot_penalty_area"] = 1.0
