@@ -4,7 +4,8 @@ The network, critic and style-sampling options are `lcmsp train`'s (``--env_vers
 --network.value_norm true --critic.per_term true``); give the same ones to the
 `lcmsp train --init_from` run that continues from it. ``--rounds``, ``--episodes``,
 ``--beta``, ``--epochs``, ``--batch-size``, ``--learning-rate`` and
-``--value-coef`` set the DAgger schedule (:class:`marl.imitation.ImitationConfig`).
+``--value-coef`` set the DAgger schedule (:class:`marl.imitation.ImitationConfig`); in 5v5 ``--opponent``
+picks self-play (``agents``, both teams labelled) or the built-in AI (``builtin:0.05``).
 """
 
 from __future__ import annotations
