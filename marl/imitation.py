@@ -141,7 +141,7 @@ class Imitation:
         self.teacher = (teacher_factory or (lambda: load_teacher(config.scenario)))()
         self.adapter = make_adapter(config.scenario, config.env_version, **{**config.road_kwargs(), **(env_kwargs or {})})
         if self.imitation.opponent != "agents" and not get_scenario(config.scenario).self_play:
-            raise ValueError(f"{config.scenario} always plays the built-in AI; give --imitation.opponent agents")
+            raise ValueError(f"{config.scenario} always plays the built-in AI; give --opponent agents (the default)")
         self.team = get_scenario(config.scenario).learner_team
         a = self.adapter
         torch.manual_seed(config.seed)

@@ -45,8 +45,8 @@ class RandomPolicy:
 
 class TeacherPolicy:
     """The scenario's scripted teacher (:attr:`envs.scenarios.Scenario.teacher`) as a policy, for every agent it is
-    asked for (in 5v5 the teacher plays each team from its own side): it reads the env's state, so :func:`marl.play.play` hands it the env at each
-    reset (``on_reset``)."""
+    asked for (in 5v5 each team from its own side): it reads the env's state, so :func:`marl.play.play` hands it
+    the env at each reset (``on_reset``)."""
 
     def __init__(self, scenario: str) -> None:
         from marl.imitation import load_teacher

@@ -79,7 +79,7 @@ def test_refusals_name_the_problem(tmp_path, scenario_without_teacher):
         Imitation(TrainConfig.for_scenario(scenario_without_teacher), tmp_path / "a")
     with pytest.raises(ValueError, match="opponent must be 'agents' or 'builtin:<difficulty in"):
         ImitationConfig(opponent="builtin:2").validate()
-    with pytest.raises(ValueError, match="grf-single-player always plays the built-in AI; give --imitation.opponent"):
+    with pytest.raises(ValueError, match="grf-single-player always plays the built-in AI; give --opponent agents"):
         Imitation(TrainConfig.for_scenario("grf-single-player", env_version=1), tmp_path / "c",
                   ImitationConfig(opponent="builtin:0.05"))
     run = tmp_path / "b"
