@@ -292,6 +292,35 @@ _FORMATION_AREAS = {"formation_retreat": "area_x_back", "formation_balanced": "a
                     "formation_press": "area_x_front"}
 
 
+def _read_team(env: Any, team: str, players: list[StylePlayer], settings: PlayerSettings | None):
+    """What a team teacher reads each step: the team's view, its style by name, each of our agents' position and
+    sticky bits, and which of them has the ball (None: none); ``players`` grows to one per agent."""
+    view = env.team_view(team)
+    spec = env.spec
+    values = env.style(f"{team}_player_0")
+    style = {name: float(values[spec.index(name)]) for name in spec.names}
+    n = len(view.controlled)
+    while len(players) < n:
+        players.append(StylePlayer(settings))
+    me = [int(c) for c in view.controlled]
+    pos = [(float(view.own_pos[m][0]), float(view.own_pos[m][1])) for m in me]
+    sticky = [view.sticky[k] > 0 for k in range(n)]
+    carrier = next((k for k in range(n) if view.owner == OWNER_OWN and view.owner_player == me[k]), None)
+    return view, style, pos, sticky, carrier
+
+
+def _lane_clear(view, x: float, y: float, mx: float, my: float, clearance: float) -> bool:
+    """No opponent within ``clearance`` of the segment from (x, y) to (mx, my)."""
+    vx, vy = mx - x, my - y
+    length2 = vx * vx + vy * vy or 1.0
+    for ox, oy in view.opp_pos:
+        t = ((float(ox) - x) * vx + (float(oy) - y) * vy) / length2
+        gap = math.hypot(float(ox) - (x + t * vx), float(oy) - (y + t * vy))
+        if 0.0 < t < 1.0 and gap < clearance:
+            return False
+    return True
+
+
 @dataclass
 class TeamSettings:
     """The two-player teacher's margins (pitch units, steps); each player's own are ``player``'s."""
@@ -355,17 +384,8 @@ class TeamStylePlayer:
 
     def act(self, env: Any) -> list[int]:
         env = getattr(env, "inner", env)
-        view = env.team_view(self.team)
-        spec = env.spec
-        values = env.style(f"{self.team}_player_0")
-        style = {name: float(values[spec.index(name)]) for name in spec.names}
-        n = len(view.controlled)
-        while len(self._players) < n:
-            self._players.append(StylePlayer(self.settings.player))
-        me = [int(c) for c in view.controlled]
-        pos = [(float(view.own_pos[m][0]), float(view.own_pos[m][1])) for m in me]
-        sticky = [view.sticky[k] > 0 for k in range(n)]
-        carrier = next((k for k in range(n) if view.owner == OWNER_OWN and view.owner_player == me[k]), None)
+        view, style, pos, sticky, carrier = _read_team(env, self.team, self._players, self.settings.player)
+        n = len(pos)
         if self._receiver is not None:
             being_played = carrier is not None and carrier != self._receiver  # the passer has not kicked yet
             if not being_played and (carrier is not None or view.owner == OWNER_OPP or view.game_mode != 0):
@@ -463,15 +483,7 @@ class TeamStylePlayer:
         return player._go_to((fx if fx is not None else x, y), x, y, sticky)
 
     def _clear(self, view, x: float, y: float, mx: float, my: float) -> bool:
-        """No opponent within the lane clearance of the segment from (x, y) to (mx, my)."""
-        vx, vy = mx - x, my - y
-        length2 = vx * vx + vy * vy or 1.0
-        for ox, oy in view.opp_pos:
-            t = ((float(ox) - x) * vx + (float(oy) - y) * vy) / length2
-            gap = math.hypot(float(ox) - (x + t * vx), float(oy) - (y + t * vy))
-            if 0.0 < t < 1.0 and gap < self.settings.lane_clearance:
-                return False
-        return True
+        return _lane_clear(view, x, y, mx, my, self.settings.lane_clearance)
 
 
 # --------------------------------------------------------------------------- 5v5
@@ -553,17 +565,8 @@ class SquadStylePlayer:
 
     def act(self, env: Any) -> list[int]:
         env = getattr(env, "inner", env)
-        view = env.team_view(self.team)
-        spec = env.spec
-        values = env.style(f"{self.team}_player_0")
-        style = {name: float(values[spec.index(name)]) for name in spec.names}
-        n = len(view.controlled)
-        while len(self._players) < n:
-            self._players.append(StylePlayer(self.settings.player))
-        me = [int(c) for c in view.controlled]
-        pos = [(float(view.own_pos[m][0]), float(view.own_pos[m][1])) for m in me]
-        sticky = [view.sticky[k] > 0 for k in range(n)]
-        carrier = next((k for k in range(n) if view.owner == OWNER_OWN and view.owner_player == me[k]), None)
+        view, style, pos, sticky, carrier = _read_team(env, self.team, self._players, self.settings.player)
+        n = len(pos)
         if self._receiver is not None:
             self._pass_steps += 1
             being_played = carrier is not None and carrier != self._receiver
@@ -679,14 +682,7 @@ class SquadStylePlayer:
         return player._carry(view, carry_style, x, y, sticky, env.team_stats(self.team).moves)
 
     def _clear(self, view, x: float, y: float, mx: float, my: float) -> bool:
-        vx, vy = mx - x, my - y
-        length2 = vx * vx + vy * vy or 1.0
-        for ox, oy in view.opp_pos:
-            t = ((float(ox) - x) * vx + (float(oy) - y) * vy) / length2
-            gap = math.hypot(float(ox) - (x + t * vx), float(oy) - (y + t * vy))
-            if 0.0 < t < 1.0 and gap < self.settings.lane_clearance:
-                return False
-        return True
+        return _lane_clear(view, x, y, mx, my, self.settings.lane_clearance)
 
 
 class SquadTeacher:
