@@ -132,41 +132,25 @@ def test_each_collected_step_carries_the_drivers_action_at_that_state():
     assert (labels[:steps] != actions[:steps]).any(), "the labels should be the driver's, not the policy's actions"
 
 
-def test_in_two_player_each_agents_step_carries_the_team_teachers_action_for_it():
-    group = EnvGroup("grf-two-player", 1, {"env_version": 1, "teacher": True}, run_seed=2)
-    try:
-        torch.manual_seed(0)
-        probe = group.adapters[0]
-        net = StyleActorCritic(probe.obs_dim, probe.style_dim, probe.n_actions, probe.n_ids, probe.state_dim,
-                               NetworkConfig(hidden=16, style_hidden=8))
-        group.start(0, 0, [SELF], [SELF])
-        part = group.collect(network_meta(net, "grf-two-player", net.config, probe.state_dim), 0, net.state_dict(),
-                             {}, 24, 0.99, 0.95, 4, [[]])
-    finally:
-        group.close()
-    labels, masks, ids = part.arrays["teacher_actions"], part.arrays["mask"], part.arrays["agent_ids"]
-    assert labels.shape == (48,) and sorted(set(ids.tolist())) == [0, 1]  # one label per agent and step
-    assert masks[np.arange(48), labels].all()  # each a legal action for its own agent
-    assert (labels != part.arrays["actions"]).any()
-
-
-@pytest.mark.parametrize("opponent, learners", [(SELF, 8), ("builtin:0.05", 4)])
-def test_in_5v5_each_learner_step_carries_the_squad_teachers_action_for_it(opponent, learners):
-    """Kickstart labels in 5v5: in self-play both teams' agents are learned and each carries the teacher's action
-    for it (each team from its own side); against the built-in AI team_0's four."""
-    group = EnvGroup("grf-5v5", 1, {"env_version": 1, "teacher": True}, run_seed=5)
+@pytest.mark.parametrize("scenario, opponent, steps, ids", [
+    ("grf-two-player", SELF, 24, [0, 1]),  # both agents of our team
+    ("grf-5v5", SELF, 12, [0, 1, 2, 3] * 2),  # self-play: both teams learn, each labelled from its own side
+    ("grf-5v5", "builtin:0.05", 12, [0, 1, 2, 3]),  # against the built-in AI: team_0's four
+], ids=["two-player", "5v5-self-play", "5v5-builtin"])
+def test_each_learner_step_carries_the_team_teachers_action_for_it(scenario, opponent, steps, ids):
+    group = EnvGroup(scenario, 1, {"env_version": 1, "teacher": True}, run_seed=2)
     try:
         torch.manual_seed(0)
         probe = group.adapters[0]
         net = StyleActorCritic(probe.obs_dim, probe.style_dim, probe.n_actions, probe.n_ids, probe.state_dim,
                                NetworkConfig(hidden=16, style_hidden=8))
         group.start(0, 0, [opponent], [opponent])
-        part = group.collect(network_meta(net, "grf-5v5", net.config, probe.state_dim), 0, net.state_dict(),
-                             {}, 12, 0.999, 0.95, 4, [[]])
+        part = group.collect(network_meta(net, scenario, net.config, probe.state_dim), 0, net.state_dict(),
+                             {}, steps, 0.99, 0.95, 4, [[]])
     finally:
         group.close()
-    labels, masks = part.arrays["teacher_actions"], part.arrays["mask"]
-    assert labels.shape == (12 * learners,)
+    labels, masks, agent_ids = part.arrays["teacher_actions"], part.arrays["mask"], part.arrays["agent_ids"]
+    assert sorted(agent_ids.tolist()) == sorted(ids * steps)  # one label per learner agent and step
     assert masks[np.arange(len(labels)), labels].all()  # each a legal action for its own agent
     assert (labels != part.arrays["actions"]).any()
 
