@@ -1,7 +1,9 @@
 """Scripted footballers that follow every style parameter: teachers for imitation.
 
-:class:`TeamStylePlayer` (at the end) plays the two outfield players of the two-player drill with the
-same carrier rules plus formation, passing and support; the rest of this docstring is the single player's.
+:class:`TeamStylePlayer` plays the two outfield players of the two-player drill with the same carrier
+rules plus formation, passing and support, and :class:`SquadStylePlayer` (at the end) a 5v5 team's four,
+each style Float moving its margins in proportion (:class:`SquadTeacher`: every team of the env); the rest
+of this docstring is the single player's.
 
 :class:`StylePlayer` plays ``team_0``'s one outfield player of the
 single-player scenario from the env's latest :class:`~envs.football.team_view.TeamView`
