@@ -163,10 +163,22 @@ class StylePlayer:
             return A_RELEASE_SPRINT
         return A_RELEASE_DIRECTION if sticky[:8].any() else IDLE
 
+    def _ball_ahead(self, view) -> tuple[float, float]:
+        """Where the ball will be ``ball_lead_steps`` steps on."""
+        s = self.settings
+        return (float(view.ball[0] + s.ball_lead_steps * view.ball_dir[0]),
+                float(view.ball[1] + s.ball_lead_steps * view.ball_dir[1]))
+
+    def _run_at(self, bx: float, by: float, x: float, y: float, sticky: np.ndarray) -> int:
+        """Straight at (bx, by), sprinting while farther than ``sprint_from`` (the toggle first)."""
+        far = math.hypot(bx - x, by - y) > self.settings.sprint_from
+        if far != bool(sticky[STICKY_SPRINT]):
+            return A_SPRINT if far else A_RELEASE_SPRINT
+        return direction_action(bx - x, by - y)
+
     def _chase(self, view, x: float, y: float, sticky: np.ndarray) -> int:
         s = self.settings
-        bx = float(view.ball[0] + s.ball_lead_steps * view.ball_dir[0])
-        by = float(view.ball[1] + s.ball_lead_steps * view.ball_dir[1])
+        bx, by = self._ball_ahead(view)
         if view.owner == OWNER_OPP:
             # Goal-side of the carrier: between it and our goal, so that it runs into us.
             gx, gy = -1.0 - bx, -by
@@ -408,9 +420,7 @@ class TeamStylePlayer:
     # ------------------------------------------------------------------ roles
     def _without_ball(self, view, style, formation, pos, sticky) -> list[int]:
         n = len(pos)
-        s = self._players[0].settings
-        bx = float(view.ball[0] + s.ball_lead_steps * view.ball_dir[0])
-        by = float(view.ball[1] + s.ball_lead_steps * view.ball_dir[1])
+        bx, by = self._players[0]._ball_ahead(view)
         if self._receiver is not None and view.owner == OWNER_NONE:
             chaser = self._receiver  # our pass in flight: its receiver goes for it
         else:
@@ -421,12 +431,7 @@ class TeamStylePlayer:
                 actions.append(self._players[k]._chase(view, *pos[k], sticky[k]))
             elif view.owner == OWNER_OPP and self.settings.pincer:
                 # The other player goes straight at the ball, while the chaser blocks the way to our goal.
-                x, y = pos[k]
-                far = math.hypot(bx - x, by - y) > s.sprint_from
-                if far != bool(sticky[k][STICKY_SPRINT]):
-                    actions.append(A_SPRINT if far else A_RELEASE_SPRINT)
-                else:
-                    actions.append(direction_action(bx - x, by - y))
+                actions.append(self._players[k]._run_at(bx, by, *pos[k], sticky[k]))
             elif view.owner == OWNER_OPP:
                 actions.append(self._players[k]._chase(view, *pos[k], sticky[k]))
             else:
@@ -443,7 +448,8 @@ class TeamStylePlayer:
             mate = min((j for j in range(len(pos)) if j != k),
                        key=lambda j: math.hypot(pos[j][0] - x, pos[j][1] - y))
             mx, my = pos[mate]
-            if s.pass_range[0] <= math.hypot(mx - x, my - y) <= s.pass_range[1] and self._clear(view, x, y, mx, my):
+            if (s.pass_range[0] <= math.hypot(mx - x, my - y) <= s.pass_range[1]
+                    and _lane_clear(view, x, y, mx, my, s.lane_clearance)):
                 face = direction_action(mx - x, my - y)
                 if not sticky[face - 1]:  # sticky bits 0-7 are direction actions 1-8
                     return face
@@ -483,9 +489,6 @@ class TeamStylePlayer:
             # Level with the carrier (or at the formation's x), on the other side of the pitch's long axis.
             return player._go_to((fx if fx is not None else pos[carrier][0], -0.5 * pos[carrier][1]), x, y, sticky)
         return player._go_to((fx if fx is not None else x, y), x, y, sticky)
-
-    def _clear(self, view, x: float, y: float, mx: float, my: float) -> bool:
-        return _lane_clear(view, x, y, mx, my, self.settings.lane_clearance)
 
 
 # --------------------------------------------------------------------------- 5v5
@@ -576,10 +579,10 @@ class SquadStylePlayer:
                     being_played and self._pass_steps > self.settings.pass_timeout):
                 self._receiver = None  # the pass arrived or is lost, or the engine did not play it
                 self._held = 0  # (then the carrier plays on for as long as before it looks again)
-        spots = self._spots(view, style, n, carrier, pos)
+        spots, back = self._spots(view, style, pos)
         if carrier is None:
             self._held = 0
-            return self._without_ball(view, style, pos, sticky, spots)
+            return self._without_ball(view, style, pos, sticky, spots, back)
         self._held += 1
         actions = []
         for k in range(n):
@@ -595,9 +598,11 @@ class SquadStylePlayer:
         s = self.settings
         return _lerp(*s.formation_x, style.get("formation", 0.5)) + s.follow_ball * float(view.ball[0])
 
-    def _spots(self, view, style, n, carrier, pos) -> list[tuple[float, float]]:
-        """Each player's place in the shape: front, two wide, back about the line, by distance order."""
+    def _spots(self, view, style, pos) -> tuple[list[tuple[float, float]], int | None]:
+        """Each player's place in the shape (front, two wide, back about the line) and who holds the back spot
+        (None with fewer players than spots)."""
         s = self.settings
+        n = len(pos)
         line = self._line(view, style)
         wide = _lerp(*s.spread_y, style.get("spacing", 0.5))
         deep = _lerp(*s.depth, style.get("spacing", 0.5))
@@ -611,17 +616,14 @@ class SquadStylePlayer:
         # Players take the spots in order of their own x (the most forward takes the front spot), which keeps
         # each on one spot while the shape moves.
         order = sorted(range(n), key=lambda k: -pos[k][0])
-        spots: list[tuple[float, float]] = [pos[k] for k in range(n)]
-        for rank, k in enumerate(order):
-            spots[k] = shape[min(rank, len(shape) - 1)]
-        return spots
+        rank = {k: r for r, k in enumerate(order)}
+        spots = [shape[min(rank[k], len(shape) - 1)] for k in range(n)]
+        return spots, (order[len(shape) - 1] if n >= len(shape) else None)
 
-    def _without_ball(self, view, style, pos, sticky, spots) -> list[int]:
+    def _without_ball(self, view, style, pos, sticky, spots, back) -> list[int]:
         s = self.settings
         n = len(pos)
-        ps = self._players[0].settings
-        bx = float(view.ball[0] + ps.ball_lead_steps * view.ball_dir[0])
-        by = float(view.ball[1] + ps.ball_lead_steps * view.ball_dir[1])
+        bx, by = self._players[0]._ball_ahead(view)
         near = sorted(range(n), key=lambda k: math.hypot(bx - pos[k][0], by - pos[k][1]))
         if self._receiver is not None and view.owner == OWNER_NONE:
             near.remove(self._receiver)
@@ -629,19 +631,15 @@ class SquadStylePlayer:
         count = 1
         if view.owner == OWNER_OPP:
             count = int(round(_lerp(*s.pressers, style.get("get_possession", 0.5))))
-        last_man = style.get("lose_goal", 0.0) >= s.last_man_from
-        chasers = [k for k in near if not (last_man and spots[k][0] == s.last_man_x)][:count]
+        last_man = back if style.get("lose_goal", 0.0) >= s.last_man_from else None  # stays back
+        chasers = [k for k in near if k != last_man][:count]
         actions = []
         for k in range(n):
             x, y = pos[k]
             if k == chasers[0]:
                 actions.append(self._players[k]._chase(view, x, y, sticky[k]))
             elif k in chasers:
-                far = math.hypot(bx - x, by - y) > ps.sprint_from
-                if far != bool(sticky[k][STICKY_SPRINT]):
-                    actions.append(A_SPRINT if far else A_RELEASE_SPRINT)
-                else:
-                    actions.append(direction_action(bx - x, by - y))
+                actions.append(self._players[k]._run_at(bx, by, x, y, sticky[k]))
             else:
                 actions.append(self._players[k]._go_to(spots[k], x, y, sticky[k]))
         return actions
@@ -657,7 +655,7 @@ class SquadStylePlayer:
         if passing > 0.0 and (self._held >= every or pressed):
             mates = [j for j in range(len(pos)) if j != k
                      and s.pass_range[0] <= math.hypot(pos[j][0] - x, pos[j][1] - y) <= s.pass_range[1]
-                     and self._clear(view, x, y, *pos[j])]
+                     and _lane_clear(view, x, y, *pos[j], s.lane_clearance)]
             if mates:
                 mate = max(mates, key=lambda j: pos[j][0])
                 face = direction_action(pos[mate][0] - x, pos[mate][1] - y)
@@ -682,10 +680,6 @@ class SquadStylePlayer:
             player._after_shot -= 1
             return direction_action(1.0 - x, -y)
         return player._carry(view, carry_style, x, y, sticky, env.team_stats(self.team).moves)
-
-    def _clear(self, view, x: float, y: float, mx: float, my: float) -> bool:
-        return _lane_clear(view, x, y, mx, my, self.settings.lane_clearance)
-
 
 class SquadTeacher:
     """The 5v5 teacher for every agent of the env: a :class:`SquadStylePlayer` for each of its teams (``team_0``
