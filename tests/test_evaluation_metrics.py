@@ -232,6 +232,19 @@ def test_extreme_styles_follow_d43_baseline() -> None:
     assert style_eval.baseline_style(get_spec("highway")).tolist() == pytest.approx([0.5, 0.5, 0.5, 0, 0, 0])
 
 
+def test_extremes_rows_can_be_picked_and_the_baseline_played_on_its_own() -> None:
+    spec = get_spec("grf-5v5")
+    rows = style_eval.extreme_styles(spec, ["baseline", "formation", "move_sprint"])
+    assert [label for label, _, _, _ in rows] == ["baseline", "formation-0", "formation-1", "move_sprint"]
+    assert rows[0][3].tolist() == style_eval.baseline_style(spec).tolist()
+    # Table 12 itself has no baseline row
+    assert "baseline" not in {label for label, _, _, _ in style_eval.extreme_styles(spec)}
+    jobs = style_eval.extreme_jobs("grf-5v5", 3, (0,), ["baseline"])
+    assert len(jobs) == 3 and len({job.env_seed for job in jobs}) == 3
+    with pytest.raises(ValueError, match="'formaton'.*baseline"):
+        style_eval.extreme_styles(spec, ["formaton"])
+
+
 def test_sweep_values_and_rows() -> None:
     values = style_eval.sweep_values(0.05)
     assert len(values) == 21 and values[1] == 0.05 and values[-1] == 1.0

@@ -87,7 +87,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_common_arguments(parser)
     styles = parser.add_argument_group("style studies and replays")
     styles.add_argument("--params", type=name_list, default=None, metavar="P,P,...",
-                        help="style parameters for indicators / sweep / controllability (default all that apply)")
+                        help="style parameters for indicators / sweep / controllability (default all that apply); "
+                             "extremes: the rows of these parameters, and 'baseline' the baseline style's own")
     styles.add_argument("--step", type=float, default=0.05, help="sweep step (default 0.05: 21 values)")
     styles.add_argument("--instruction", default=None, help="replay: the instruction to translate and play")
     styles.add_argument("--style", default=None, metavar="K=V,...", help="replay: the style to play (others neutral)")

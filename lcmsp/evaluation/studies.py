@@ -69,7 +69,8 @@ class StudyConfig:
     """Episodes per instruction / setting / target and seed; 0 in a translation study skips playing."""
     seeds: Sequence[int] = (0,)
     params: Sequence[str] | None = None
-    """Style parameters for indicators / sweep / controllability (default: all that apply)."""
+    """Style parameters for indicators / sweep / controllability (default: all that apply); the extremes
+    study's rows (``baseline``: the baseline style's own)."""
     step: float = 0.05
     """Sweep step."""
     run: RunConfig = field(default_factory=RunConfig)
@@ -220,7 +221,7 @@ def _style_jobs(config: StudyConfig) -> list[EpisodeJob]:
     if config.study == "controllability":
         return controllability.controllability_jobs(config.scenario, config.episodes, config.seeds, config.params)
     if config.study == "extremes":
-        return style_eval.extreme_jobs(config.scenario, config.episodes, config.seeds)
+        return style_eval.extreme_jobs(config.scenario, config.episodes, config.seeds, config.params)
     return style_eval.sweep_jobs(config.scenario, config.episodes, config.seeds, config.params, config.step)
 
 

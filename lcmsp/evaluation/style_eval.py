@@ -9,7 +9,9 @@
 * **Extremes** (Table 12, D.4.3): from a baseline of Float 0.5 with every
   option of a non-exclusive group on (the paper's "all Bool set to 1"; options
   of exclusive groups stay off), one parameter at a time at 0 and at 1, or one
-  option group reduced to a single option; every in-game metric.
+  option group reduced to a single option; every in-game metric. ``params``
+  picks rows: a Float's two, an option's one, and ``baseline`` the baseline
+  itself (not a Table 12 row: the team's results at a neutral style).
 * **Sweep** (Figure 13, D.4.2): one Float parameter from 0 to 1 in steps
   (0.05 gives 21 values), the others at the baseline.
 
@@ -235,10 +237,23 @@ def criterion_rows(records: Iterable[EpisodeRecord]) -> list[dict[str, Any]]:
 
 
 # ----------------------------------------------------------------- extremes
-def extreme_styles(spec: StyleSpec) -> list[tuple[str, str, float, np.ndarray]]:
-    """Table 12's rows: (label, parameter, value, style)."""
+BASELINE = "baseline"
+"""The extremes study's name for the baseline style's own row (given in ``params``; Table 12 has none)."""
+
+
+def extreme_styles(spec: StyleSpec, params: Sequence[str] | None = None) -> list[tuple[str, str, float, np.ndarray]]:
+    """Table 12's rows: (label, parameter, value, style); with ``params`` only the rows of those parameters
+    (a Float's two extremes, an option's row), and the baseline's own row for ``baseline``."""
     base = baseline_style(spec)
     rows = []
+    if params is not None:
+        known = [p.name for p in spec.params]
+        unknown = [name for name in params if name not in known and name != BASELINE]
+        if unknown:
+            raise ValueError(f"no extremes row for {', '.join(map(repr, unknown))} in {spec.scenario}; give "
+                             f"{BASELINE!r} or parameters of {', '.join(known)}")
+        if BASELINE in params:
+            rows.append((BASELINE, BASELINE, 0.5, base.copy()))
     for param in spec.float_params:
         for value in (0.0, 1.0):
             rows.append((f"{param.name}-{value:g}", param.name, value, with_value(spec, base, param.name, value)))
@@ -249,13 +264,16 @@ def extreme_styles(spec: StyleSpec) -> list[tuple[str, str, float, np.ndarray]]:
                 style[spec.index(other)] = 0.0
             style[spec.index(option)] = 1.0
             rows.append((option, option, 1.0, style))
+    if params is not None:
+        rows = [row for row in rows if row[1] in params]
     return rows
 
 
-def extreme_jobs(scenario: str, episodes: int, seeds: Sequence[int], first_index: int = 0) -> list[EpisodeJob]:
+def extreme_jobs(scenario: str, episodes: int, seeds: Sequence[int], params: Sequence[str] | None = None,
+                 first_index: int = 0) -> list[EpisodeJob]:
     _check_counts(episodes, seeds)
     jobs = []
-    for label, name, value, style in extreme_styles(get_spec(scenario)):
+    for label, name, value, style in extreme_styles(get_spec(scenario), params):
         for seed in seeds:
             for episode in range(episodes):
                 jobs.append(EpisodeJob(
