@@ -280,3 +280,48 @@ class Imitation:
 
     def close(self) -> None:
         self.adapter.close()
+
+
+def teacher_agreement(net: StyleActorCritic, adapter: Any, teacher: Any, seeds: list[int], opponent: str = "agents",
+                      kind_of: Callable[[Any, int, int], tuple[str, str]] | None = None,
+                      max_steps: int | None = None) -> dict[str, dict[str, float]]:
+    """How closely ``net`` copies ``teacher`` on the teacher's own episodes (one per seed, the teacher acting).
+
+    At every live agent's state: whether the policy's most likely action is the teacher's, and the probability
+    it gives the teacher's action. Returns, per group, ``{"states", "greedy", "prob"}``: ``all``, each state
+    kind and each ``state kind/action kind`` that ``kind_of(env, slot, teacher_action)`` names (without it,
+    every state is ``all`` and the action kind the action's number). The states are round 0 of DAgger's (the
+    teacher's drives), so this measures the copy where the teacher goes, not where the copy goes.
+    """
+    sums: dict[str, list[float]] = {}
+
+    def add(key: str, agrees: bool, prob: float) -> None:
+        entry = sums.setdefault(key, [0.0, 0.0, 0.0])
+        entry[0] += 1.0
+        entry[1] += float(agrees)
+        entry[2] += prob
+
+    centralized = adapter.state_dim is not None
+    for seed in seeds:
+        arrays = adapter.reset(int(seed), opponent)
+        teacher.reset()
+        steps = 0
+        while True:
+            labels = teacher_actions(teacher, adapter.env, adapter.n_slots)
+            with torch.no_grad():
+                logits, _ = net(torch.as_tensor(arrays.obs), torch.as_tensor(arrays.style),
+                                torch.as_tensor(arrays.mask), torch.as_tensor(adapter.slot_ids),
+                                torch.as_tensor(arrays.state) if centralized else None)
+            probs = torch.softmax(logits, -1).numpy()
+            greedy = logits.argmax(-1).numpy()
+            for slot in np.flatnonzero(arrays.live):
+                label = int(labels[slot])
+                state, action = kind_of(adapter.env, int(slot), label) if kind_of else ("all", str(label))
+                agrees, prob = bool(greedy[slot] == label), float(probs[slot, label])
+                for key in {"all", state, f"{state}/{action}"}:
+                    add(key, agrees, prob)
+            result = adapter.step(labels)
+            arrays, steps = result.arrays, steps + 1
+            if result.done or (max_steps is not None and steps >= max_steps):
+                break
+    return {key: {"states": int(n), "greedy": agree / n, "prob": prob / n} for key, (n, agree, prob) in sums.items()}

@@ -42,6 +42,40 @@ def _teacher_agreement(policy, seed: int) -> float:
     return same / steps
 
 
+def test_teacher_agreement_counts_the_policy_s_most_likely_action_and_its_probability_per_group():
+    """A network that always puts all its weight on FASTER (3) agrees with the driver exactly where the driver
+    presses FASTER, with probability 1 there and 0 elsewhere, in every group the kind function names."""
+    from marl.adapters import make_adapter
+    from marl.config import NetworkConfig
+    from marl.imitation import teacher_agreement
+    from marl.networks import StyleActorCritic
+
+    adapter = make_adapter("highway", 2, vehicles_count=5)
+    net = StyleActorCritic(adapter.obs_dim, adapter.style_dim, adapter.n_actions, adapter.n_ids, adapter.state_dim,
+                           NetworkConfig(hidden=16, style_hidden=8))
+    with torch.no_grad():
+        last = net.policy_head[-1]
+        last.weight.zero_()
+        last.bias.copy_(torch.tensor([-50.0, -50.0, -50.0, 50.0, -50.0]))
+    labels: list[int] = []
+
+    def kind_of(env, slot: int, action: int) -> tuple[str, str]:
+        labels.append(action)
+        return ("fast" if action == 3 else "other"), str(action)
+
+    try:
+        groups = teacher_agreement(net, adapter, StyleDriver(), [0, 1], kind_of=kind_of, max_steps=15)
+    finally:
+        adapter.close()
+    faster = sum(label == 3 for label in labels)
+    assert groups["all"]["states"] == len(labels) == 30
+    assert groups["all"]["greedy"] == pytest.approx(faster / 30) and groups["all"]["prob"] == pytest.approx(faster / 30)
+    assert 0 < faster < 30  # the driver does more than press FASTER, so both groups are there
+    assert groups["fast"] == {"states": faster, "greedy": 1.0, "prob": pytest.approx(1.0)}
+    assert groups["fast/3"]["states"] == faster
+    assert groups["other"]["greedy"] == 0.0 and groups["other"]["prob"] == pytest.approx(0.0, abs=1e-6)
+
+
 def test_imitate_writes_a_policy_that_drives_like_the_teacher_and_train_starts_from_it(tmp_path, capsys):
     run = tmp_path / "imitate"
     assert main(["imitate", *SMALL, "--run-dir", str(run), "--rounds", "2", "--episodes", "3", "--epochs", "6"]) == 0
