@@ -1,7 +1,7 @@
 """Controllability score of a policy: the share of a scenario's style parameters that act.
 
     .venv/bin/python benchmarks/controllability.py --scenario highway --policy checkpoints/highway \
-        [--episodes 4] [--seeds 0,1] [--workers 2] [--max-steps N] [--out DIR]
+        [--episodes 4] [--seeds 0,1] [--workers 2] [--max-steps N] [--deterministic] [--out DIR]
     .venv/bin/python benchmarks/controllability.py --from-results DIR     # score a finished study again
 
 Runs ``lcmsp evaluate controllability`` (lcmsp/evaluation/controllability.py: every parameter at each
@@ -30,9 +30,11 @@ def run_study(args: argparse.Namespace) -> Path:
     out = Path(args.out or f"reports/controllability-{args.scenario}")
     config = StudyConfig(
         study="controllability", scenario=args.scenario, episodes=args.episodes, seeds=args.seeds,
-        run=RunConfig(policy=args.policy, max_steps=args.max_steps, opponent_difficulty=0.05),
+        run=RunConfig(policy=args.policy, max_steps=args.max_steps, opponent_difficulty=0.05,
+                      deterministic=args.deterministic),
         workers=args.workers, progress=False,
-        command=f"benchmarks/controllability.py --scenario {args.scenario} --policy {args.policy}",
+        command=f"benchmarks/controllability.py --scenario {args.scenario} --policy {args.policy}"
+                + (" --deterministic" if args.deterministic else ""),
     )
     run(config, out)
     return out
@@ -46,6 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=lambda t: [int(s) for s in t.split(",") if s], default=[0, 1])
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--max-steps", type=int, default=None, help="cut episodes after N steps (5v5 matches)")
+    parser.add_argument("--deterministic", action="store_true", help="the policy's most likely actions")
     parser.add_argument("--out", default=None, help="report folder (default reports/controllability-SCENARIO)")
     parser.add_argument("--from-results", default=None, metavar="DIR", help="score the raw results of DIR instead")
     args = parser.parse_args(argv)
