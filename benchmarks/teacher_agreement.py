@@ -48,7 +48,7 @@ def main() -> None:
     import torch
 
     from marl.adapters import make_adapter
-    from marl.checkpoint import build_network, load_file
+    from marl.checkpoint import load_inference_policy
     from marl.imitation import ImitationConfig, load_teacher, teacher_agreement
 
     torch.set_num_threads(1)
@@ -56,17 +56,15 @@ def main() -> None:
     ImitationConfig(opponent=args.opponent).validate()
     if args.opponent != "agents" and not scenario.self_play:
         parser.error(f"{args.scenario} always plays the built-in AI; leave --opponent out")
-    data = load_file(args.policy)
-    if data["meta"]["scenario"] != args.scenario:
-        parser.error(f"{args.policy} holds a {data['meta']['scenario']} policy, not {args.scenario}")
-    net = build_network(data["meta"])
-    net.load_state_dict(data["weights"] if "weights" in data else data["network"])
-    net.eval()
-    adapter = make_adapter(args.scenario, int(data["meta"].get("env_version", 0)))
+    try:
+        policy = load_inference_policy(args.policy, args.scenario)
+    except ValueError as error:
+        parser.error(str(error))
+    adapter = make_adapter(args.scenario, policy.env_version)
     seeds = [int(s) for s in args.seeds.split(",")]
     kind = football_kind if args.scenario.startswith("grf") else None
     try:
-        groups = teacher_agreement(net, adapter, load_teacher(args.scenario), seeds, args.opponent, kind,
+        groups = teacher_agreement(policy.net, adapter, load_teacher(args.scenario), seeds, args.opponent, kind,
                                    args.max_steps)
     finally:
         adapter.close()
