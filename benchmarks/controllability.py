@@ -1,7 +1,7 @@
 """Controllability score of a policy: the share of a scenario's style parameters that act.
 
     .venv/bin/python benchmarks/controllability.py --scenario highway --policy checkpoints/highway \
-        [--episodes 4] [--seeds 0,1] [--workers 2] [--max-steps N] [--deterministic] [--out DIR]
+        [--episodes 4] [--seeds 0,1] [--workers 2] [--max-steps N] [--deterministic | --sample] [--out DIR]
     .venv/bin/python benchmarks/controllability.py --from-results DIR     # score a finished study again
 
 Runs ``lcmsp evaluate controllability`` (lcmsp/evaluation/controllability.py: every parameter at each
@@ -19,6 +19,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from envs.scenarios import scenario_names  # noqa: E402
+from lcmsp.commands import add_acting_options  # noqa: E402
 from lcmsp.evaluation import controllability  # noqa: E402
 from lcmsp.evaluation.report import load_results  # noqa: E402
 
@@ -34,7 +35,7 @@ def run_study(args: argparse.Namespace) -> Path:
                       deterministic=args.deterministic),
         workers=args.workers, progress=False,
         command=f"benchmarks/controllability.py --scenario {args.scenario} --policy {args.policy}"
-                + (" --deterministic" if args.deterministic else ""),
+                + {True: " --deterministic", False: " --sample", None: ""}[args.deterministic],
     )
     run(config, out)
     return out
@@ -48,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=lambda t: [int(s) for s in t.split(",") if s], default=[0, 1])
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--max-steps", type=int, default=None, help="cut episodes after N steps (5v5 matches)")
-    parser.add_argument("--deterministic", action="store_true", help="the policy's most likely actions")
+    add_acting_options(parser)
     parser.add_argument("--out", default=None, help="report folder (default reports/controllability-SCENARIO)")
     parser.add_argument("--from-results", default=None, metavar="DIR", help="score the raw results of DIR instead")
     args = parser.parse_args(argv)

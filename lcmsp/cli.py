@@ -20,6 +20,7 @@ _COMMANDS: dict[str, str] = {
     "translate": "lcmsp.commands.translate",
     "train": "lcmsp.commands.train",
     "imitate": "lcmsp.commands.imitate",
+    "policy": "lcmsp.commands.policy",
     "instruct": "lcmsp.commands.instruct",
     "serve": "lcmsp.commands.serve",
 }

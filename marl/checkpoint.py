@@ -3,7 +3,8 @@
 A training checkpoint (``checkpoint.pt``) holds everything a resumed run
 needs: the config, network and optimizer states, the RNG states, the opponent
 pool and the counters. ``policy.pt`` holds only what acting needs (network
-weights and dimensions, scenario, style-spec version): it is the file to ship.
+weights and dimensions, scenario, style-spec version, and how the policy is
+played: ``acting``, :data:`ACTING`): it is the file to ship.
 Both are written to a temporary file in the same folder and renamed over the
 old one, so a crash mid-write leaves the previous file intact. Training keeps
 the checkpoint before the newest as ``checkpoint.prev.pt``; a resume whose
@@ -32,6 +33,10 @@ PREVIOUS_CHECKPOINT = "checkpoint.prev.pt"
 DAMAGED_CHECKPOINT = "checkpoint.damaged.pt"
 POLICY = "policy.pt"
 FORMAT_VERSION = 1
+ACTING = ("sample", "greedy")
+"""How a policy acts when the caller does not say: ``sample`` draws from its action distribution (what PPO trains),
+``greedy`` takes its most likely action (a copy of a scripted teacher, which plays well only so). A policy file
+without the key samples."""
 
 
 class CheckpointError(ValueError):
@@ -193,20 +198,46 @@ def load_resume_checkpoint(run_dir: str | Path) -> dict:
     return saved
 
 
-class InferencePolicy:
-    """A trained network acting for the agents of one env (see ``marl.policy.Policy``)."""
+def check_acting(acting: str, source: str | Path = "the policy") -> str:
+    """``acting`` if it is one of :data:`ACTING`, else a :class:`CheckpointError` naming ``source``."""
+    if acting not in ACTING:
+        raise CheckpointError(f"{source}: acting must be one of {', '.join(ACTING)}, got {acting!r}")
+    return acting
 
-    def __init__(self, net: StyleActorCritic, scenario: str, seed: int | None = None, env_version: int = 0) -> None:
+
+def set_acting(path: str | Path, acting: str) -> Path:
+    """Rewrite the policy file at ``path`` (or a run folder's) to act ``acting`` by default; weights unchanged."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / POLICY if (path / POLICY).exists() else path / CHECKPOINT
+    check_acting(acting, path)
+    data = load_file(path)
+    data["meta"] = {**data["meta"], "acting": acting}
+    atomic_save(data, path)
+    return path
+
+
+class InferencePolicy:
+    """A trained network acting for the agents of one env (see ``marl.policy.Policy``).
+
+    ``acting`` is how it acts when :meth:`act` is not told (``deterministic=None``): the policy file's own
+    setting (:data:`ACTING`)."""
+
+    def __init__(self, net: StyleActorCritic, scenario: str, seed: int | None = None, env_version: int = 0,
+                 acting: str = "sample") -> None:
         self.net = net.eval()
         self.scenario = scenario
         self.env_version = int(env_version)
         """The version of the scenario's env the policy was trained on (its observations)."""
+        self.acting = check_acting(acting)
         self._style_dim = net.style_dim
         self._generator = torch.Generator().manual_seed(0 if seed is None else seed)
 
-    def act(self, observations: Mapping[str, Any], *, deterministic: bool = False) -> dict[str, int]:
+    def act(self, observations: Mapping[str, Any], *, deterministic: bool | None = None) -> dict[str, int]:
         if not observations:
             return {}
+        if deterministic is None:
+            deterministic = self.acting == "greedy"
         agents, obs, style, mask, ids = observation_arrays(observations, self._style_dim, self.net.n_actions)
         state = None
         if self.net.centralized:  # acting needs only the actor; the critic's input is left at zero
@@ -228,4 +259,5 @@ def load_inference_policy(path: str | Path, scenario: str | None = None) -> Infe
                          f"but this install has version {get_spec(meta['scenario']).version}; retrain it")
     net = build_network(meta)
     net.load_state_dict(data["weights"] if "weights" in data else data["network"])
-    return InferencePolicy(net, meta["scenario"], env_version=int(meta.get("env_version", 0)))
+    return InferencePolicy(net, meta["scenario"], env_version=int(meta.get("env_version", 0)),
+                           acting=check_acting(meta.get("acting", "sample"), path))

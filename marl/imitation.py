@@ -10,7 +10,8 @@ asked area and move type say.
 
 DAgger (Ross, Gordon and Bagnell, AISTATS 2011): round 0 lets the teacher
 drive; in round ``i`` each step's action is the teacher's with probability
-``beta ** i`` and else the policy's own (sampled), and every visited state is
+``beta ** i`` and else the policy's own (sampled, or its most likely with
+``acting="greedy"``, the way the copy will then be played), and every visited state is
 labelled with the teacher's action. The policy trains on all the rounds' states
 (cross-entropy on the teacher's actions), so it learns to recover from the states
 its own mistakes lead to, which copying the teacher's drives alone never shows it.
@@ -39,7 +40,7 @@ import torch
 from envs.scenarios import get_scenario
 from envs.styles import StyleGenerator
 from marl.adapters import make_adapter
-from marl.checkpoint import POLICY, network_meta, save_policy, warm_start
+from marl.checkpoint import ACTING, POLICY, network_meta, save_policy, warm_start
 from marl.config import TrainConfig
 from marl.networks import StyleActorCritic
 from marl.ppo import action_share_weights
@@ -71,6 +72,10 @@ class ImitationConfig:
     balance: float = 0.0
     """Each teacher action's states weighted by its share of all the labels to the power -balance: 0 the plain
     cross-entropy, 1 every action alike (a driver's rare brakes and escapes count more)."""
+    acting: str = "sample"
+    """How the copy is played (``marl.checkpoint.ACTING``), written into its policy file: ``greedy`` copies act on
+    their most likely action, and in the DAgger rounds the policy's own steps are then greedy too, so the states
+    labelled are the ones it will visit when played."""
 
     def validate(self) -> None:
         if self.rounds < 1 or self.episodes < 1 or self.epochs < 1 or self.batch_size < 1:
@@ -81,6 +86,8 @@ class ImitationConfig:
             raise ValueError("learning_rate must be positive and value_coef at least 0")
         if not 0.0 <= self.balance <= 1.0:
             raise ValueError(f"balance must lie in [0, 1], got {self.balance}")
+        if self.acting not in ACTING:
+            raise ValueError(f"acting must be one of {', '.join(ACTING)}, got {self.acting!r}")
         if self.opponent != "agents":
             kind, _, difficulty = self.opponent.partition(":")
             try:
@@ -175,7 +182,7 @@ class Imitation:
                 state = torch.as_tensor(arrays.state) if self._centralized else None
                 own, _, _ = self.net.act(torch.as_tensor(arrays.obs), torch.as_tensor(arrays.style),
                                          torch.as_tensor(arrays.mask), torch.as_tensor(a.slot_ids), state,
-                                         generator=self.generator)
+                                         generator=self.generator, deterministic=self.imitation.acting == "greedy")
             own = own.numpy()
             actions = np.where(self.rng.random(a.n_slots) < teacher_share, labels, own)
             live = np.flatnonzero(arrays.live)
@@ -276,6 +283,7 @@ class Imitation:
     def save(self) -> None:
         meta = network_meta(self.net, self.config.scenario, self.config.network, self.adapter.state_dim,
                             self.config.env_version)
+        meta["acting"] = self.imitation.acting
         save_policy(self.run_dir / POLICY, self.net, meta, {"imitation": self.history})
 
     def close(self) -> None:

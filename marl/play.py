@@ -71,11 +71,12 @@ class Hook:
 
 def play(env: Any, policy: Any, hooks: Iterable[Hook] = (), *, seed: int | None = None,
          options: Mapping[str, Any] | None = None, max_steps: int | None = None,
-         deterministic: bool = False) -> PlayResult:
+         deterministic: bool | None = None) -> PlayResult:
     """Reset ``env`` and let ``policy`` play one episode (see the module docstring).
 
     ``options`` go to ``env.reset`` (e.g. ``{"styles": {"team_0": style}}``);
-    ``max_steps`` cuts the episode after that many steps.
+    ``max_steps`` cuts the episode after that many steps; ``deterministic`` goes to ``policy.act``
+    (None: the policy's own way of acting).
     """
     if max_steps is not None and max_steps < 1:
         raise ValueError(f"max_steps must be at least 1, got {max_steps}")

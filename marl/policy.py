@@ -19,9 +19,12 @@ HIGHWAY_AGENT = "ego"
 
 
 class Policy(Protocol):
+    """``act(..., deterministic=True)`` takes the most likely actions, ``False`` samples, and ``None`` (the
+    default) lets the policy choose: a trained policy acts as its file says (``marl.checkpoint.ACTING``)."""
+
     scenario: str
 
-    def act(self, observations: Mapping[str, Any], *, deterministic: bool = False) -> dict[str, int]: ...
+    def act(self, observations: Mapping[str, Any], *, deterministic: bool | None = None) -> dict[str, int]: ...
 
 
 class RandomPolicy:
@@ -32,7 +35,7 @@ class RandomPolicy:
         self._n_actions = get_scenario(scenario).n_actions  # an unknown name raises
         self._rng = np.random.default_rng(seed)
 
-    def act(self, observations: Mapping[str, Any], *, deterministic: bool = False) -> dict[str, int]:
+    def act(self, observations: Mapping[str, Any], *, deterministic: bool | None = None) -> dict[str, int]:
         actions = {}
         for agent, obs in observations.items():
             if isinstance(obs, Mapping) and "action_mask" in obs:
@@ -63,7 +66,7 @@ class TeacherPolicy:
         self._env = env
         self.teacher.reset()
 
-    def act(self, observations: Mapping[str, Any], *, deterministic: bool = False) -> dict[str, int]:
+    def act(self, observations: Mapping[str, Any], *, deterministic: bool | None = None) -> dict[str, int]:
         if self._env is None:
             raise RuntimeError("the teacher acts on an env it was given: play it with marl.play.play")
         from marl.imitation import teacher_actions
@@ -94,3 +97,16 @@ def load_policy(source: str, scenario: str, seed: int | None = None, torch_threa
 
         torch.set_num_threads(torch_threads)
     return load_inference_policy(source, scenario)
+
+
+def acting_of(source: str, deterministic: bool | None = None) -> str:
+    """How the policy ``source`` (as :func:`load_policy` takes it) acts when played with ``deterministic``:
+    ``greedy`` or ``sample`` (``None``: the policy file's own setting, ``marl.checkpoint.ACTING``), ``scripted``
+    for the teacher. For report headers."""
+    if source == "teacher":
+        return "scripted"
+    if deterministic is not None or source == "random":
+        return "greedy" if deterministic else "sample"
+    from marl.checkpoint import check_acting, load_file
+
+    return check_acting(load_file(source)["meta"].get("acting", "sample"), source)

@@ -32,7 +32,9 @@ for s in "$@"; do
       evaluate execution --translator talar --held-out --scenario "$s" --policy "$policy" --episodes 2 --seeds 0,1 \
         --out "$OUT/$s-execution-talar"
       ;;
-    grf-5v5)
+    grf-5v5)  # issue 17's match record: 20 matches at the baseline style, then Table 12
+      evaluate extremes --scenario "$s" --policy "$policy" --params baseline --episodes 20 --seeds 0 \
+        --opponent-difficulty 0.05 --out "$OUT/$s-baseline-0.05"
       for difficulty in 0.05 1.0; do
         evaluate extremes --scenario "$s" --policy "$policy" --episodes 1 --seeds 0 \
           --opponent-difficulty "$difficulty" --out "$OUT/$s-extremes-$difficulty"

@@ -101,6 +101,27 @@ def test_imitate_writes_a_policy_that_drives_like_the_teacher_and_train_starts_f
     assert "init_from" in capsys.readouterr().err
 
 
+def test_a_greedy_copy_is_played_greedily_in_its_own_dagger_rounds_and_says_so_in_its_file(tmp_path, monkeypatch):
+    from marl.networks import StyleActorCritic
+
+    asked: list[bool] = []
+    act = StyleActorCritic.act
+
+    def recording(self, *args, deterministic=False, **kwargs):
+        asked.append(deterministic)
+        return act(self, *args, deterministic=deterministic, **kwargs)
+
+    monkeypatch.setattr(StyleActorCritic, "act", recording)
+    run = tmp_path / "greedy"
+    assert main(["imitate", *SMALL, "--run-dir", str(run), "--rounds", "2", "--episodes", "1", "--epochs", "1",
+                 "--beta", "0", "--acting", "greedy"]) == 0
+    assert asked and all(asked)  # round 1 drives by the copy's most likely actions
+    assert load_file(run)["meta"]["acting"] == "greedy"
+    assert load_inference_policy(run).acting == "greedy"
+    with pytest.raises(ValueError, match="acting must be one of sample, greedy, got 'bold'"):
+        ImitationConfig(acting="bold").validate()
+
+
 def load_inference_policy_from(job: Imitation):
     """The untrained network of an Imitation job, as a policy."""
     from marl.checkpoint import InferencePolicy

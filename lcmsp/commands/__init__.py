@@ -30,3 +30,14 @@ def add_scenario_option(parser: argparse.ArgumentParser | argparse._ArgumentGrou
     from envs.scenarios import scenario_names
 
     parser.add_argument("--scenario", metavar="SCENARIO", help=f"one of {', '.join(scenario_names())}", **kwargs)
+
+
+def add_acting_options(parser: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
+    """``--deterministic`` / ``--sample`` into ``args.deterministic`` (True / False); neither leaves None, and a
+    trained policy acts as its file says (``acting``: copies of a scripted teacher act greedily)."""
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--deterministic", dest="deterministic", action="store_const", const=True, default=None,
+                       help="take the policy's most likely actions (default: as the policy file says; "
+                            "lcmsp policy PATH shows it)")
+    group.add_argument("--sample", dest="deterministic", action="store_const", const=False,
+                       help="sample the policy's actions, whatever its file says")

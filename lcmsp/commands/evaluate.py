@@ -15,7 +15,7 @@ from pathlib import Path
 
 HELP = "evaluate translators and multi-style policies; write a report folder (tables, plots, summary)"
 
-from lcmsp.commands import add_dtp_options, add_scenario_option
+from lcmsp.commands import add_acting_options, add_dtp_options, add_scenario_option
 from lcmsp.evaluation.studies import STUDIES
 
 
@@ -53,7 +53,7 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
                       help="seeds; tables give mean and std over them (default 0)")
     play.add_argument("--max-steps", type=int, default=None, metavar="N",
                       help="cut every episode after N steps (default: play it out)")
-    play.add_argument("--deterministic", action="store_true", help="take the policy's most likely actions")
+    add_acting_options(play)
     play.add_argument("--opponent", choices=("builtin_ai", "policy"), default="builtin_ai",
                       help="5v5 opponent: gfootball's AI (default) or the same policy under random styles")
     play.add_argument("--opponent-difficulty", type=float, default=0.05, metavar="D",

@@ -1,12 +1,14 @@
 """`lcmsp match`: a short 5v5 match between two teams under different random styles.
 
-Both teams are played by one policy (the shipped 5v5 starter policy when there is one),
-each under its own style.
+Both teams are played by one policy (the shipped 5v5 policy when there is one), each under its own
+style, acting as the policy file says unless ``--deterministic`` or ``--sample`` is given.
 """
 
 from __future__ import annotations
 
 import argparse
+
+from lcmsp.commands import add_acting_options
 
 HELP = "play a 5v5 match between two teams with random styles and print each team's in-game metrics"
 
@@ -17,6 +19,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--checkpoint", default=None,
                         help="the policy playing both teams (default: the shipped checkpoints/grf-5v5/policy.pt "
                         "if present, else random); 'random' picks uniformly among legal actions")
+    add_acting_options(parser)
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
@@ -27,7 +30,7 @@ def run(args: argparse.Namespace) -> int:
 
     from envs.scenarios import get_scenario
     from marl.play import Hook, play
-    from marl.policy import load_policy
+    from marl.policy import acting_of, load_policy
     from marl.shipped import find_shipped_policy
 
     scenario = get_scenario("grf-5v5")
@@ -56,7 +59,8 @@ def run(args: argparse.Namespace) -> int:
             self.bar.close()
 
     try:
-        played = play(env, policy, [Progress()], seed=args.seed, max_steps=args.steps)
+        played = play(env, policy, [Progress()], seed=args.seed, max_steps=args.steps,
+                      deterministic=args.deterministic)
         players = env.scenario.outfield_per_team
         returns = dict.fromkeys(env.teams, 0.0)
         for agent, value in played.returns.items():
@@ -64,13 +68,13 @@ def run(args: argparse.Namespace) -> int:
         metrics = {team: scenario.metrics(scenario.stats(env, team)) for team in env.teams}
     finally:
         env.close()
-    result = {"policy": source}
+    result = {"policy": source, "acting": acting_of(source, args.deterministic)}
     result.update({team: {"side": start["sides"][team], "style": start["styles"][team], "return": returns[team],
                           "metrics": metrics[team]} for team in metrics})
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
-    print(f"policy: {source}")
+    print(f"policy: {source} (actions: {result['acting']})")
     for team in metrics:
         entry = result[team]
         print(f"\n{team} (plays {entry['side']}, mean return per player {entry['return']:+.3f})")

@@ -59,8 +59,8 @@ class LiveConfig:
     """A multiple of real time; None plays unpaced."""
     opponent: str | None = None
     """5v5's other team: ``builtin_ai`` (default) or ``policy`` (both teams controlled)."""
-    deterministic: bool = False
-    """The policy plays its most likely action."""
+    deterministic: bool | None = None
+    """True: the policy's most likely actions; False: sampled; None: as the policy file says."""
     max_instruction_chars: int = MAX_INSTRUCTION_CHARS
 
 

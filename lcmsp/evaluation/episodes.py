@@ -29,8 +29,8 @@ class RunConfig:
     """``random`` or a checkpoint path, loaded with :func:`marl.policy.load_policy`."""
     max_steps: int | None = None
     """Cut each episode after this many steps (None: play it to its end); stats cover the steps played."""
-    deterministic: bool = False
-    """Ask the policy for its most likely action."""
+    deterministic: bool | None = None
+    """True: the policy's most likely actions; False: sampled; None: as the policy file says (``acting``)."""
     opponent: str = "builtin_ai"
     """5v5 only: ``builtin_ai`` (gfootball's AI) or ``policy`` (the same policy under a random style, D.4.3)."""
     opponent_difficulty: float = 0.05

@@ -123,10 +123,24 @@ class StudyConfig:
         data["run"] = asdict(self.run)
         data["seeds"] = list(self.seeds)
         # flat copies for the report header
-        data.update({"policy": self.run.policy, "max_steps": self.run.max_steps,
+        data.update({"policy": self.run.policy, "max_steps": self.run.max_steps, "acting": self._acting(),
                      "opponent": self.run.opponent if get_scenario(self.scenario).opponents else None,
                      "llm": [opts.get("llm") for opts in self.translator_options.values() if opts.get("llm")]})
         return data
+
+
+    def _acting(self) -> str | None:
+        """How the episodes' actions are chosen, for the report header (None for a study that plays none)."""
+        from marl.policy import acting_of
+
+        if self.episodes == 0:
+            return None
+        try:
+            acting = acting_of(self.run.policy, self.run.deterministic)
+        except (OSError, ValueError):  # a policy that cannot be read fails the study itself, with its own message
+            return None
+        from_file = self.run.deterministic is None and self.run.policy not in ("random", "teacher")
+        return f"{acting} (the policy's own)" if from_file else acting
 
 
 def select_instructions(config: StudyConfig) -> list[Instruction]:
