@@ -27,12 +27,15 @@ written ``policy.pt`` is what ``--init_from`` and the evaluation commands load.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import json
+import os
 import time
+import typing
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Mapping
 
 import numpy as np
 import torch
@@ -98,8 +101,17 @@ class ImitationConfig:
                 raise ValueError(f"opponent must be 'agents' or 'builtin:<difficulty in [0, 1]>', got {self.opponent!r}")
 
 
-def load_teacher(scenario: str) -> Any:
-    """A new instance of the scenario's teacher; a ValueError names the scenarios that have one."""
+TEACHER_SETTINGS_ENV = "LCMSP_TEACHER_SETTINGS"
+"""A JSON object of the teacher's settings to change (``{"pass_pressure": 0.25}``; a nested settings object as an
+object), read by :func:`load_teacher` in every process, so that ``lcmsp imitate`` and ``lcmsp evaluate --policy
+teacher`` (with its workers) play a variant of the teacher without a code change."""
+
+
+def load_teacher(scenario: str, settings: Mapping[str, Any] | None = None) -> Any:
+    """A new instance of the scenario's teacher; a ValueError names the scenarios that have one.
+
+    ``settings`` (default: the JSON in ``$LCMSP_TEACHER_SETTINGS``) changes fields of the teacher's settings
+    dataclass (its constructor's ``settings``); an unknown field is a ValueError listing the known ones."""
     path = get_scenario(scenario).teacher
     if path is None:
         from envs.scenarios import scenario_names
@@ -107,7 +119,54 @@ def load_teacher(scenario: str) -> Any:
         have = [name for name in scenario_names() if get_scenario(name).teacher is not None]
         raise ValueError(f"{scenario} has no scripted teacher to imitate; scenarios with one: {', '.join(have)}")
     module, _, name = path.partition(":")
-    return getattr(importlib.import_module(module), name)()
+    cls = getattr(importlib.import_module(module), name)
+    if settings is None:
+        settings = teacher_settings_from_env()
+    return cls(_settings_of(cls, settings)) if settings else cls()
+
+
+def teacher_settings_from_env() -> dict[str, Any]:
+    """``$LCMSP_TEACHER_SETTINGS`` as a dict ({} when unset); bad JSON is a ValueError naming the variable."""
+    text = os.environ.get(TEACHER_SETTINGS_ENV, "").strip()
+    if not text:
+        return {}
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise ValueError(f"{TEACHER_SETTINGS_ENV} is not JSON ({error.msg}); give an object such as "
+                         '\'{"pass_pressure": 0.25}\'') from None
+    if not isinstance(value, dict):
+        raise ValueError(f"{TEACHER_SETTINGS_ENV} must be a JSON object of settings, got {text!r}")
+    return value
+
+
+def _settings_of(cls: type, overrides: Mapping[str, Any]) -> Any:
+    """``cls``'s settings dataclass with ``overrides`` applied (lists to tuples, objects to nested settings)."""
+    hint = typing.get_type_hints(cls.__init__).get("settings")
+    kind = next((t for t in typing.get_args(hint) or (hint,) if dataclasses.is_dataclass(t)), None)
+    if kind is None:
+        raise ValueError(f"{cls.__name__} takes no settings")
+    return _dataclass_with(kind, overrides)
+
+
+def _dataclass_with(kind: type, overrides: Mapping[str, Any], base: Any = None) -> Any:
+    """``base`` (default: ``kind()``) with ``overrides``; a nested settings object starts from the field's default."""
+    base = kind() if base is None else base
+    known = {f.name: f for f in dataclasses.fields(kind)}
+    unknown = sorted(set(overrides) - set(known))
+    if unknown:
+        raise ValueError(f"{kind.__name__} has no setting {', '.join(unknown)}; its settings: {', '.join(known)}")
+    hints = typing.get_type_hints(kind)
+    values = {}
+    for key, value in overrides.items():
+        nested = next((t for t in typing.get_args(hints[key]) or (hints[key],) if dataclasses.is_dataclass(t)), None)
+        if nested is not None and isinstance(value, Mapping):
+            current = getattr(base, key)
+            value = _dataclass_with(nested, value, current if dataclasses.is_dataclass(current) else None)
+        elif isinstance(value, list):
+            value = tuple(value)
+        values[key] = value
+    return dataclasses.replace(base, **values)
 
 
 def teacher_actions(teacher: Any, env: Any, n_slots: int) -> np.ndarray:
@@ -255,7 +314,8 @@ class Imitation:
     def run(self, progress: Callable[[dict], None] | None = None) -> list[dict]:
         self.run_dir.mkdir(parents=True, exist_ok=True)
         (self.run_dir / "config.json").write_text(json.dumps(
-            {**self.config.to_dict(), "imitation": asdict(self.imitation)}, indent=2))
+            {**self.config.to_dict(), "imitation": asdict(self.imitation),
+             "teacher_settings": teacher_settings_from_env()}, indent=2))
         for round_index in range(self.imitation.rounds):
             started = time.perf_counter()
             share = 1.0 if round_index == 0 else self.imitation.beta ** round_index

@@ -84,3 +84,14 @@ def test_match_plays_both_teams_with_one_policy(monkeypatch, capsys):
     assert result["policy"] == "random"
     assert {result["team_0"]["side"], result["team_1"]["side"]} == {"left", "right"}
     assert result["team_0"]["style"] != result["team_1"]["style"]
+
+
+def test_match_plays_the_shipped_5v5_copy_greedily_unless_told_to_sample(monkeypatch, capsys):
+    """The shipped 5v5 policy is a DAgger copy of the scripted squad, which plays well only on its most likely
+    actions (docs/training.md, "How a policy acts"): its file says so and `lcmsp match` follows it."""
+    monkeypatch.setattr(cli, "_COMMANDS", {"match": cli._COMMANDS["match"]})
+    assert cli.main(["match", "--steps", "10", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["policy"].endswith("grf-5v5/policy.pt") and result["acting"] == "greedy"
+    assert cli.main(["match", "--steps", "10", "--sample", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["acting"] == "sample"

@@ -10,7 +10,7 @@ from envs.football.engine import ACTION_NAMES
 from envs.football.metrics import TeamStats
 from envs.football.team_view import team_view
 from envs.football.teacher import PlayerSettings, StylePlayer, direction_action
-from envs.styles import GRF_5V5, GRF_SINGLE_PLAYER
+from envs.styles import GRF_5V5, GRF_SINGLE_PLAYER, GRF_TWO_PLAYER
 from tests.football_raw import raw_observation
 
 SPRINT_BIT, DRIBBLE_BIT = 8, 9
@@ -193,6 +193,35 @@ def test_the_two_player_teacher_passes_holds_and_keeps_its_formation_with_legal_
             assert all(episode_succeeded(style, stats).values()), (seed, stats.passes, stats.hold_steps, stats.mean_x)
     finally:
         adapter.close()
+
+
+class _Pair(_Pitch):
+    """The two-player drill's view of a crafted observation, for the team teacher."""
+
+    spec = GRF_TWO_PLAYER
+
+    def __init__(self, raw: dict, style: dict[str, float]) -> None:
+        self._view = team_view(raw, 0)
+        self._style = GRF_TWO_PLAYER.to_vector(style, fill_neutral=True)
+
+    def style(self, agent: str) -> np.ndarray:
+        return self._style
+
+
+@pytest.mark.parametrize("opponent_x, passes", [(0.2, True), (0.5, False)], ids=["pressed", "free"])
+def test_with_pass_pressure_the_pair_passes_when_an_opponent_comes_near_and_not_by_the_clock(opponent_x, passes):
+    """``pass_pressure`` makes the carrier's pass a function of what the policy sees: with an opponent within
+    0.25 it presses short pass at once (facing the teammate already), and with none that near it keeps the
+    ball however long it has had it."""
+    from envs.football.teacher import TeamSettings, TeamStylePlayer
+
+    raw = raw_observation(
+        left=[(-1.0, 0.0), (0.0, 0.0), (-0.2, 0.0)], right=[(1.0, 0.0), (opponent_x, 0.1), (0.8, -0.3)],
+        ball=(0.0, 0.0, 0.1), owned_team=0, owned_player=1, left_sticky=[_sticky(0), [0] * 10])
+    team = TeamStylePlayer(TeamSettings(pass_pressure=0.25, hold_pass_pressure=0.1))
+    carrier = [ACTION_NAMES[team.act(_Pair(raw, {"pass": 1.0}))[0]] for _ in range(30)]
+    assert (carrier[0] == "short_pass") is passes
+    assert ("short_pass" in carrier) is passes
 
 
 class _Squad(_Pitch):

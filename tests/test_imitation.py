@@ -259,3 +259,28 @@ def test_a_scalar_critic_learns_one_return_column_per_state(tmp_path):
         assert np.isfinite(job.history[0]["value_loss"])
     finally:
         job.close()
+
+
+def test_a_teacher_variant_is_named_by_its_settings_in_every_process(monkeypatch):
+    """``$LCMSP_TEACHER_SETTINGS`` (or ``settings``) changes the teacher's settings dataclass, nested ones from
+    their defaults; unknown names and bad JSON are one sentence each, and a study's header names the variant."""
+    from lcmsp.evaluation.episodes import RunConfig
+    from lcmsp.evaluation.studies import StudyConfig
+    from marl.imitation import TEACHER_SETTINGS_ENV, load_teacher
+
+    assert load_teacher("grf-two-player").settings.pass_pressure == 0.0
+    monkeypatch.setenv(TEACHER_SETTINGS_ENV, '{"pass_pressure": 0.25, "pass_range": [0.1, 0.3], '
+                                             '"player": {"sprint_share": 0.5}}')
+    team = load_teacher("grf-two-player")
+    assert team.settings.pass_pressure == 0.25 and team.settings.pass_range == (0.1, 0.3)
+    assert team.settings.player.sprint_share == 0.5 and team.settings.pass_every == 8  # the rest as before
+    header = StudyConfig(study="combinations", scenario="grf-two-player", run=RunConfig(policy="teacher")).to_json()
+    assert header["teacher_settings"] == ('{"pass_pressure": 0.25, "pass_range": [0.1, 0.3], '
+                                          '"player": {"sprint_share": 0.5}}')
+    assert load_teacher("grf-two-player", {"pass_every": 3}).settings.pass_pressure == 0.0  # given wins
+    monkeypatch.setenv(TEACHER_SETTINGS_ENV, '{"pass_presure": 0.25}')
+    with pytest.raises(ValueError, match="TeamSettings has no setting pass_presure; its settings: pass_every, "):
+        load_teacher("grf-two-player")
+    monkeypatch.setenv(TEACHER_SETTINGS_ENV, "pass_pressure=0.25")
+    with pytest.raises(ValueError, match="LCMSP_TEACHER_SETTINGS is not JSON"):
+        load_teacher("highway")

@@ -343,6 +343,11 @@ class TeamSettings:
     """With Pass asked, the carrier keeps the ball this many steps before it looks for a pass..."""
     hold_pass_every: int = 20
     """...and this many when Hold Ball is asked too (the ball is nobody's while a pass is in flight)."""
+    pass_pressure: float = 0.0
+    """Above 0: the carrier passes when an opponent comes this near, and not by ``pass_every``; a rule on what the
+    policy sees (the nearest opponent's distance), where the steps on the ball are not in its features..."""
+    hold_pass_pressure: float = 0.0
+    """...and this near when Hold Ball is asked too."""
     pass_range: tuple[float, float] = (0.06, 0.4)
     """It passes only to a teammate this far away..."""
     lane_clearance: float = 0.03
@@ -443,8 +448,13 @@ class TeamStylePlayer:
         x, y = pos[k]
         if self._receiver is not None:
             return self._pass_direction or IDLE  # keep the pass's direction until the ball leaves
-        every = s.hold_pass_every if style.get("hold_ball", 0.0) >= 0.5 else s.pass_every
-        if style.get("pass", 0.0) >= 0.5 and self._held >= every:
+        hold = style.get("hold_ball", 0.0) >= 0.5
+        if s.pass_pressure > 0.0:
+            due = min(math.hypot(float(ox) - x, float(oy) - y) for ox, oy in view.opp_pos) <= (
+                s.hold_pass_pressure if hold else s.pass_pressure)
+        else:
+            due = self._held >= (s.hold_pass_every if hold else s.pass_every)
+        if style.get("pass", 0.0) >= 0.5 and due:
             mate = min((j for j in range(len(pos)) if j != k),
                        key=lambda j: math.hypot(pos[j][0] - x, pos[j][1] - y))
             mx, my = pos[mate]

@@ -20,6 +20,7 @@ several translators at once, on the same instructions and episode seeds.
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import asdict, dataclass, field
 from datetime import datetime, timezone
@@ -124,10 +125,20 @@ class StudyConfig:
         data["seeds"] = list(self.seeds)
         # flat copies for the report header
         data.update({"policy": self.run.policy, "max_steps": self.run.max_steps, "acting": self._acting(),
+                     "teacher_settings": self._teacher_settings(),
                      "opponent": self.run.opponent if get_scenario(self.scenario).opponents else None,
                      "llm": [opts.get("llm") for opts in self.translator_options.values() if opts.get("llm")]})
         return data
 
+
+    def _teacher_settings(self) -> str | None:
+        """The teacher variant played (``$LCMSP_TEACHER_SETTINGS``), for the report header."""
+        from marl.imitation import teacher_settings_from_env
+
+        if self.run.policy != "teacher":
+            return None
+        settings = teacher_settings_from_env()
+        return json.dumps(settings, sort_keys=True) if settings else None
 
     def _acting(self) -> str | None:
         """How the episodes' actions are chosen, for the report header (None for a study that plays none)."""
