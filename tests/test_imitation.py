@@ -278,6 +278,8 @@ def test_a_teacher_variant_is_named_by_its_settings_in_every_process(monkeypatch
     assert header["teacher_settings"] == ('{"pass_pressure": 0.25, "pass_range": [0.1, 0.3], '
                                           '"player": {"sprint_share": 0.5}}')
     assert load_teacher("grf-two-player", {"pass_every": 3}).settings.pass_pressure == 0.0  # given wins
+    squad = load_teacher("grf-5v5", {"pass_every": [140, 12], "player": {"sprint_share": 0.5}}).settings
+    assert squad.pass_every == (140, 12) and squad.player.clearance_weight == 0.3  # the squad's own player default
     monkeypatch.setenv(TEACHER_SETTINGS_ENV, '{"pass_presure": 0.25}')
     with pytest.raises(ValueError, match="TeamSettings has no setting pass_presure; its settings: pass_every, "):
         load_teacher("grf-two-player")

@@ -38,7 +38,7 @@ and ``--policy teacher`` measures it with the project's own evaluation
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -539,7 +539,7 @@ class SquadSettings:
     """At Lose Goal from this on one player stays back as the last defender, at ``last_man_x``."""
     last_man_x: float = -0.7
     offside_margin: float = 0.02
-    player: PlayerSettings | None = None
+    player: PlayerSettings | None = field(default_factory=lambda: PlayerSettings(clearance_weight=0.3))
     """Each player's margins (None: :class:`PlayerSettings`' own); the team's default weighs the clearance from
     opponents 0.3 (1.5 in the drills): among five of them the carrier otherwise turns back toward its own goal."""
 
@@ -565,7 +565,7 @@ class SquadStylePlayer:
     """
 
     def __init__(self, settings: SquadSettings | None = None, team: str = "team_0") -> None:
-        self.settings = settings or SquadSettings(player=PlayerSettings(clearance_weight=0.3))
+        self.settings = settings or SquadSettings()
         self.team = team
         self._players: list[StylePlayer] = []
         self.reset()
