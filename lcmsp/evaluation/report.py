@@ -364,7 +364,8 @@ def _header(results: Results) -> str:
     fields = [("command", "command"), ("policy", "policy"), ("translators", "translators"), ("llm", "llm"),
               ("seeds", "seeds"), ("episodes per item", "episodes"), ("instruction types", "types"),
               ("max instructions per type", "max_instructions"), ("translation repeats", "repeats"),
-              ("max steps per episode", "max_steps"), ("actions", "acting"), ("teacher settings", "teacher_settings"), ("opponent", "opponent"), ("workers", "workers"),
+              ("max steps per episode", "max_steps"), ("actions", "acting"), ("teacher settings", "teacher_settings"),
+              ("opponent", "opponent"), ("workers", "workers"),
               ("replayed", "replay_caption"), ("started", "started"), ("elapsed (s)", "elapsed_s")]
     for label, key in fields:
         if config.get(key) not in (None, "", []):

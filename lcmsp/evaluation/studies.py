@@ -130,7 +130,6 @@ class StudyConfig:
                      "llm": [opts.get("llm") for opts in self.translator_options.values() if opts.get("llm")]})
         return data
 
-
     def _teacher_settings(self) -> str | None:
         """The teacher variant played (``$LCMSP_TEACHER_SETTINGS``), for the report header."""
         from marl.imitation import teacher_settings_from_env
