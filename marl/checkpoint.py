@@ -143,11 +143,17 @@ def save_policy(path: Path, net: StyleActorCritic, meta: dict, extra: dict | Non
     atomic_save({"format": FORMAT_VERSION, "meta": meta, "weights": net.state_dict(), **(extra or {})}, path)
 
 
-def load_file(path: str | Path) -> dict:
-    """Read ``policy.pt`` or ``checkpoint.pt`` (or the one in a run folder)."""
+def policy_file(path: str | Path) -> Path:
+    """``path``, or in a run folder its ``policy.pt`` (else its ``checkpoint.pt``)."""
     path = Path(path)
     if path.is_dir():
-        path = path / POLICY if (path / POLICY).exists() else path / CHECKPOINT
+        return path / POLICY if (path / POLICY).exists() else path / CHECKPOINT
+    return path
+
+
+def load_file(path: str | Path) -> dict:
+    """Read ``policy.pt`` or ``checkpoint.pt`` (or the one in a run folder)."""
+    path = policy_file(path)
     if not path.exists():
         raise CheckpointError(f"no checkpoint at {path}; give a run folder or a policy.pt / checkpoint.pt file")
     data, reason = _read(path)
@@ -207,9 +213,7 @@ def check_acting(acting: str, source: str | Path = "the policy") -> str:
 
 def set_acting(path: str | Path, acting: str) -> Path:
     """Rewrite the policy file at ``path`` (or a run folder's) to act ``acting`` by default; weights unchanged."""
-    path = Path(path)
-    if path.is_dir():
-        path = path / POLICY if (path / POLICY).exists() else path / CHECKPOINT
+    path = policy_file(path)
     check_acting(acting, path)
     data = load_file(path)
     data["meta"] = {**data["meta"], "acting": acting}

@@ -43,7 +43,7 @@ import torch
 from envs.scenarios import get_scenario
 from envs.styles import StyleGenerator
 from marl.adapters import make_adapter
-from marl.checkpoint import ACTING, POLICY, network_meta, save_policy, warm_start
+from marl.checkpoint import POLICY, check_acting, network_meta, save_policy, warm_start
 from marl.config import TrainConfig
 from marl.networks import StyleActorCritic
 from marl.ppo import action_share_weights
@@ -89,8 +89,7 @@ class ImitationConfig:
             raise ValueError("learning_rate must be positive and value_coef at least 0")
         if not 0.0 <= self.balance <= 1.0:
             raise ValueError(f"balance must lie in [0, 1], got {self.balance}")
-        if self.acting not in ACTING:
-            raise ValueError(f"acting must be one of {', '.join(ACTING)}, got {self.acting!r}")
+        check_acting(self.acting, "--acting")
         if self.opponent != "agents":
             kind, _, difficulty = self.opponent.partition(":")
             try:
@@ -142,11 +141,15 @@ def teacher_settings_from_env() -> dict[str, Any]:
 
 def _settings_of(cls: type, overrides: Mapping[str, Any]) -> Any:
     """``cls``'s settings dataclass with ``overrides`` applied (lists to tuples, objects to nested settings)."""
-    hint = typing.get_type_hints(cls.__init__).get("settings")
-    kind = next((t for t in typing.get_args(hint) or (hint,) if dataclasses.is_dataclass(t)), None)
+    kind = _dataclass_in(typing.get_type_hints(cls.__init__).get("settings"))
     if kind is None:
         raise ValueError(f"{cls.__name__} takes no settings")
     return _dataclass_with(kind, overrides)
+
+
+def _dataclass_in(hint: Any) -> type | None:
+    """The dataclass a type hint names (``X`` or ``X | None``), if any."""
+    return next((t for t in typing.get_args(hint) or (hint,) if dataclasses.is_dataclass(t)), None)
 
 
 def _dataclass_with(kind: type, overrides: Mapping[str, Any], base: Any = None) -> Any:
@@ -159,7 +162,7 @@ def _dataclass_with(kind: type, overrides: Mapping[str, Any], base: Any = None) 
     hints = typing.get_type_hints(kind)
     values = {}
     for key, value in overrides.items():
-        nested = next((t for t in typing.get_args(hints[key]) or (hints[key],) if dataclasses.is_dataclass(t)), None)
+        nested = _dataclass_in(hints[key])
         if nested is not None and isinstance(value, Mapping):
             current = getattr(base, key)
             value = _dataclass_with(nested, value, current if dataclasses.is_dataclass(current) else None)
