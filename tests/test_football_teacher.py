@@ -8,6 +8,7 @@ import pytest
 
 from envs.football.engine import ACTION_NAMES
 from envs.football.metrics import TeamStats
+from envs.football.scenarios import SINGLE_PLAYER_V1
 from envs.football.team_view import team_view
 from envs.football.teacher import PlayerSettings, StylePlayer, direction_action
 from envs.styles import GRF_5V5, GRF_SINGLE_PLAYER, GRF_TWO_PLAYER
@@ -20,6 +21,7 @@ class _Pitch:
     """What the teacher reads of an env (its team's view, the style spec, the style), from a crafted observation."""
 
     spec = GRF_SINGLE_PLAYER
+    scenario = SINGLE_PLAYER_V1
 
     def __init__(self, raw: dict, style: dict[str, float]) -> None:
         self._view = team_view(raw, 0)

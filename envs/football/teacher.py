@@ -94,6 +94,17 @@ class PlayerSettings:
     """The carrier sprints (within ``sprint_share``) when the aim in a shot zone is nearer than this."""
     area_burst_distance: float = 0.25
     """The carrier sprints (within ``sprint_share``) while the middle of the asked area is farther than this."""
+    free_sprint_share: float | None = 0.4
+    """With no Move Type asked, the carrier sprints whenever under this share of its moves are sprints (so that
+    no kind holds the 80% that a Move Type's criterion asks); None: as with a Move Type."""
+    attack_speed: float = 0.007
+    """How far an attack on a shot zone is taken to move the carrier a step, for pacing it (see ``_paced``)..."""
+    attack_slack: float = 1.5
+    """...with this many times the straight line's steps..."""
+    area_margin: float = 0.03
+    """...and the episode's mean position kept this far inside each asked area."""
+    wait_x: float = 0.45
+    """Where along the pitch the carrier waits to attack when an Area Y and a Shot Type are asked (no Area X)."""
     arrive_radius: float = 0.02
     """Without a move or shot style the player sprints to the area's middle and stands within this of it."""
     ball_lead_steps: float = 3.0
@@ -145,13 +156,48 @@ class StylePlayer:
             return self._go_to(self._area_target(style, x, y), x, y, sticky)  # the ball is not needed
         if not owns:
             return self._chase(view, x, y, sticky)
-        return self._carry(view, style, x, y, sticky, env.team_stats(self.team).moves)
+        stats = env.team_stats(self.team)
+        paced, wait = self._paced(style, stats, env.scenario.game_duration, x, y)
+        return self._carry(view, paced, x, y, sticky, stats.moves, wait)
+
+    def _paced(self, style: dict[str, float], stats, duration: int, x: float,
+               y: float) -> tuple[dict[str, float], tuple[float | None, float | None]]:
+        """The style the carry follows when a Shot Type and an area are asked together.
+
+        Both criteria judge the episode: the goal from the zone, and the mean position over every step played
+        (a goal ends the episode). The carrier keeps to the asked area and carries the ball into the zone
+        only once the episode's mean, with the attack's steps added (from here to the aim at ``attack_speed``,
+        ``attack_slack`` times the straight line), stays ``area_margin`` inside every asked area; until then
+        it holds the ball in the area, at ``wait_x`` along the pitch when no Area X is asked, on the pitch's
+        middle line when no Area Y is. Returns the style to carry by and where to wait on an axis whose area
+        is not asked (None: where the carrier is); either style alone is returned as given."""
+        zone = next((z for z in ("goal_area", "penalty_area") if style.get(f"shot_{z}", 0.0) >= 0.5), None)
+        areas = {axis: next((a for a in names if style.get(f"area_{axis}_{a}", 0.0) >= 0.5), None)
+                 for axis, names in (("x", pitch.AREA_X), ("y", pitch.AREA_Y))}
+        if zone is None or not any(areas.values()):
+            return style, (None, None)
+        s = self.settings
+        aims = s.goal_area_aims if zone == "goal_area" else s.penalty_area_aims
+        ax, ay = aims[len(aims) // 2]
+        n = s.attack_slack * math.hypot(ax - x, ay - y) / s.attack_speed
+        steps = stats.steps + n
+        mean = {"x": (stats.sum_x + n * (x + ax) / 2) / steps, "y": (stats.sum_y + n * (y + ay) / 2) / steps}
+        area_of = {"x": pitch.area_x, "y": pitch.area_y}
+        keeps = all(area is None or area_of[axis](mean[axis] - s.area_margin) == area
+                    == area_of[axis](mean[axis] + s.area_margin) for axis, area in areas.items())
+        if keeps and stats.steps + n <= duration:
+            return {k: v for k, v in style.items() if not k.startswith("area_")}, (None, None)
+        held = {k: v for k, v in style.items() if not k.startswith("shot_")}
+        return held, (s.wait_x if areas["x"] is None else None, 0.0 if areas["y"] is None else None)
 
     @staticmethod
-    def _area_target(style: dict[str, float], x: float, y: float) -> tuple[float, float]:
-        """The middle of the asked third and channel; the player's own coordinate in a group with none asked."""
-        tx = next((AREA_X_TARGETS[a] for a in pitch.AREA_X if style.get(f"area_x_{a}", 0.0) >= 0.5), x)
-        ty = next((AREA_Y_TARGETS[a] for a in pitch.AREA_Y if style.get(f"area_y_{a}", 0.0) >= 0.5), y)
+    def _area_target(style: dict[str, float], x: float, y: float,
+                     default: tuple[float | None, float | None] = (None, None)) -> tuple[float, float]:
+        """The middle of the asked third and channel; in a group with none asked, ``default``'s coordinate, or
+        (None) the player's own."""
+        dx, dy = (x if default[0] is None else default[0]), (y if default[1] is None else default[1])
+        tx = next((AREA_X_TARGETS[a] for a in pitch.AREA_X if style.get(f"area_x_{a}", 0.0) >= 0.5), dx)
+        ty = next((AREA_Y_TARGETS[a] for a in pitch.AREA_Y if style.get(f"area_y_{a}", 0.0) >= 0.5), dy)
         return tx, ty
 
     def _go_to(self, target: tuple[float, float], x: float, y: float, sticky: np.ndarray) -> int:
@@ -195,22 +241,25 @@ class StylePlayer:
         return direction_action(dx, dy)
 
     def _carry(self, view, style: dict[str, float], x: float, y: float, sticky: np.ndarray,
-               moves: dict[str, int]) -> int:
+               moves: dict[str, int], wait: tuple[float | None, float | None] = (None, None)) -> int:
         s = self.settings
         zone = next((z for z in ("goal_area", "penalty_area") if style.get(f"shot_{z}", 0.0) >= 0.5), None)
         if zone is not None:
             tx, ty = self._aim(view, zone, x, y)
         else:
-            tx, ty = self._area_target(style, x, y)
+            tx, ty = self._area_target(style, x, y, wait)
         # The move kind first. A sprint is the third kind, so a carrier sprints only within the share that
         # Move Type leaves to other kinds.
         total, sprints = sum(moves.values()), moves.get("sprint", 0)
+        free = s.free_sprint_share is not None and not any(
+            style.get(f"move_{kind}", 0.0) >= 0.5 for kind in ("run", "dribble", "sprint"))
+        share = s.free_sprint_share if free else s.sprint_share
         # Hysteresis: a burst starts with room for a few sprinting steps and goes on while within the share.
-        room = (sprints + 4 <= s.sprint_share * (total + 4)) if not sticky[STICKY_SPRINT] else (
-            sprints + 1 <= (s.sprint_share + 0.03) * (total + 1))
+        room = (sprints + 4 <= share * (total + 4)) if not sticky[STICKY_SPRINT] else (
+            sprints + 1 <= (share + 0.03) * (total + 1))
         distance = math.hypot(tx - x, ty - y)
-        # Into a shot zone, the last stretch; to an area, the long way there.
-        burst = room and (distance < s.burst_distance if zone is not None else distance > s.area_burst_distance)
+        # Into a shot zone, the last stretch; to an area, the long way there; with no Move Type, whenever.
+        burst = room and (free or (distance < s.burst_distance if zone is not None else distance > s.area_burst_distance))
         if style.get("move_sprint", 0.0) >= 0.5:
             burst = True  # 5v5's third Move Type: carry the ball at a sprint
         if sticky[STICKY_SPRINT] and not burst:
@@ -288,8 +337,10 @@ class StylePlayer:
         return points[self._aim_index]
 
     @staticmethod
-    def _nearest_opponent(view, x: float, y: float) -> float:
-        return min((math.hypot(x - float(ox), y - float(oy)) for ox, oy in view.opp_pos), default=math.inf)
+    def _nearest_opponent(view, x: float, y: float, keeper: bool = True) -> float:
+        """The distance to the nearest opponent (``keeper=False``: outfield only; the goalkeeper is first)."""
+        players = view.opp_pos if keeper else view.opp_pos[1:]
+        return min((math.hypot(x - float(ox), y - float(oy)) for ox, oy in players), default=math.inf)
 
     def _inside(self, zone: str, x: float, y: float) -> bool:
         m = self.settings.zone_margin
@@ -364,8 +415,9 @@ class TeamSettings:
     """The teammate waits for a pass at least this far short of the offside line."""
     spread_y: float = 0.12
     """With only a formation asked the two players stand this far either side of the pitch's long axis."""
-    player: PlayerSettings | None = None
-    """Each player's margins (:class:`PlayerSettings`; None: its defaults)."""
+    player: PlayerSettings | None = field(default_factory=lambda: PlayerSettings(free_sprint_share=None))
+    """Each player's margins (None: :class:`PlayerSettings`' own); the pair's default carries the ball with no
+    Move Type asked as with one (its passing drills were tuned so)."""
 
 
 class TeamStylePlayer:
