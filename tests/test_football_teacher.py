@@ -22,10 +22,12 @@ class _Pitch:
 
     spec = GRF_SINGLE_PLAYER
     scenario = SINGLE_PLAYER_V1
+    _stats = TeamStats()  # a first step's record, unless the constructor gets one (the teachers only read it)
 
-    def __init__(self, raw: dict, style: dict[str, float]) -> None:
+    def __init__(self, raw: dict, style: dict[str, float], stats: TeamStats | None = None) -> None:
         self._view = team_view(raw, 0)
         self._style = GRF_SINGLE_PLAYER.to_vector(style, fill_neutral=True)
+        self._stats = stats or TeamStats()
 
     def team_view(self, team: str):
         assert team == "team_0"
@@ -36,16 +38,18 @@ class _Pitch:
         return self._style
 
     def team_stats(self, team: str) -> TeamStats:
-        return TeamStats()
+        return self._stats
 
 
-def _act(style, me=(0.0, 0.0), opponent=(0.5, 0.3), ball=None, owns=True, sticky=None, player=None) -> str:
-    """The teacher's action name with our outfield player at ``me`` (holding the ball when ``owns``)."""
+def _act(style, me=(0.0, 0.0), opponent=(0.5, 0.3), ball=None, owns=True, sticky=None, player=None,
+         stats=None) -> str:
+    """The teacher's action name with our outfield player at ``me`` (holding the ball when ``owns``), ``stats``
+    the episode's record so far (default: its first step)."""
     raw = raw_observation(
         left=[(-1.0, 0.0), me], right=[(1.0, 0.0), opponent],
         ball=(*(ball or me), 0.1), owned_team=0 if owns else -1, owned_player=1 if owns else -1,
         left_sticky=[sticky or [0] * 10])
-    return ACTION_NAMES[(player or StylePlayer()).act(_Pitch(raw, style))]
+    return ACTION_NAMES[(player or StylePlayer()).act(_Pitch(raw, style, stats))]
 
 
 def _sticky(*bits: int) -> list[int]:
@@ -134,6 +138,32 @@ def test_an_area_without_a_move_type_is_reached_without_the_ball():
     assert _act(style, me=(-0.66, -0.27), owns=False) == "idle"
 
 
+def test_a_shot_style_beside_an_asked_area_waits_in_it_until_the_attack_keeps_the_episode_mean_there():
+    # The left channel and a penalty-area shot: from (0.4, -0.27) an attack on the box now would leave the
+    # episode's mean y near the channel's edge, so the carrier heads for its waiting point (0.45, -0.27)...
+    style = {"area_y_left": 1, "shot_penalty_area": 1, "move_run": 1}
+    far = (-0.5, 0.3)
+    assert _act(style, me=(0.4, -0.27), opponent=far) == "right"
+    # ...and after 200 steps at y = -0.3 the attack's steps no longer move the mean out of it: to the box.
+    played = TeamStats(steps=200, sum_x=80.0, sum_y=-60.0)
+    assert _act(style, me=(0.4, -0.27), opponent=far, stats=played) == "bottom_right"
+    # Too late for the attack to end before the episode does: it stays in the channel.
+    late = TeamStats(steps=350, sum_x=140.0, sum_y=-105.0)
+    assert _act(style, me=(0.4, -0.27), opponent=far, stats=late) == "right"
+    # The back third with a shot: the box is too far for any mean to stay back, so the carrier waits on the
+    # middle line of the third, whatever the record.
+    back = {"area_x_back": 1, "shot_goal_area": 1, "move_run": 1}
+    assert _act(back, me=(-0.66, 0.1), opponent=far, stats=TeamStats(steps=100, sum_x=-66.0)) == "top"
+
+
+def test_with_no_move_type_asked_the_carrier_sprints_within_its_free_share_and_never_with_one():
+    far, ran = (-0.5, 0.3), TeamStats(moves={"run": 20, "dribble": 0, "sprint": 0})  # 20 moves, none sprinting
+    assert _act({"shot_penalty_area": 1}, me=(0.0, 0.0), opponent=far, stats=ran) == "sprint"
+    assert _act({"shot_penalty_area": 1, "move_run": 1}, me=(0.0, 0.0), opponent=far, stats=ran) == "right"
+    spent = TeamStats(moves={"run": 50, "dribble": 0, "sprint": 50})  # half its moves were sprints
+    assert _act({"shot_penalty_area": 1}, me=(0.0, 0.0), opponent=far, stats=spent) == "right"
+
+
 def test_without_the_ball_the_player_sprints_to_it_and_stops_sprinting_near_it():
     wants_ball = {"move_run": 1}
     assert _act(wants_ball, me=(0.0, 0.0), ball=(0.3, 0.0), owns=False) == "sprint"
@@ -163,6 +193,27 @@ def test_in_the_real_drill_the_player_takes_only_legal_actions_and_keeps_to_the_
                     break
             stats = adapter.env.team_stats("team_0")
             assert meets("area_x_back", stats) and meets("area_y_left", stats), (stats.mean_x, stats.mean_y)
+    finally:
+        adapter.close()
+
+
+def test_in_the_real_drill_a_shot_style_beside_the_back_third_keeps_the_player_back():
+    """On the real engine, the back third with a penalty-area shot and Move Type run: the attack never keeps
+    the mean back, so the player holds the ball there; both its area and its move type are met."""
+    from envs.football.success import meets
+    from marl.adapters import make_adapter
+
+    adapter = make_adapter("grf-single-player", 1)
+    style = GRF_SINGLE_PLAYER.to_vector({"area_x_back": 1, "shot_penalty_area": 1, "move_run": 1}, fill_neutral=True)
+    player = StylePlayer()
+    try:
+        adapter.reset(7, "agents", {"team_0": style})
+        player.reset()
+        while not adapter.step(np.array([player.act(adapter.env)])).done:
+            pass
+        stats = adapter.env.team_stats("team_0")
+        assert meets("area_x_back", stats) and meets("move_run", stats), (stats.mean_x, stats.moves)
+        assert stats.shots == 0
     finally:
         adapter.close()
 
