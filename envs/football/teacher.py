@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -160,8 +160,8 @@ class StylePlayer:
         paced, wait = self._paced(style, stats, env.scenario.game_duration, x, y)
         return self._carry(view, paced, x, y, sticky, stats.moves, wait)
 
-    def _paced(self, style: dict[str, float], stats, duration: int, x: float,
-               y: float) -> tuple[dict[str, float], tuple[float | None, float | None]]:
+    def _paced(self, style: dict[str, float], stats, duration: int, x: float, y: float,
+               mates: Sequence[tuple[float, float]] = ()) -> tuple[dict[str, float], tuple[float | None, float | None]]:
         """The style the carry follows when a Shot Type and an area are asked together.
 
         Both criteria judge the episode: the goal from the zone, and the mean position over every step played
@@ -169,7 +169,8 @@ class StylePlayer:
         only once the episode's mean, with the attack's steps added (from here to the aim at ``attack_speed``,
         ``attack_slack`` times the straight line), stays ``area_margin`` inside every asked area; until then
         it holds the ball in the area, at ``wait_x`` along the pitch when no Area X is asked, on the pitch's
-        middle line when no Area Y is. Returns the style to carry by and where to wait on an axis whose area
+        middle line when no Area Y is. The mean is the outfield's: ``mates``, the carrier's outfield teammates,
+        are taken to stay where they are. Returns the style to carry by and where to wait on an axis whose area
         is not asked (None: where the carrier is); either style alone is returned as given."""
         zone = next((z for z in ("goal_area", "penalty_area") if style.get(f"shot_{z}", 0.0) >= 0.5), None)
         areas = {axis: next((a for a in names if style.get(f"area_{axis}_{a}", 0.0) >= 0.5), None)
@@ -180,8 +181,10 @@ class StylePlayer:
         aims = s.goal_area_aims if zone == "goal_area" else s.penalty_area_aims
         ax, ay = aims[len(aims) // 2]
         n = s.attack_slack * math.hypot(ax - x, ay - y) / s.attack_speed
-        steps = stats.steps + n
-        mean = {"x": (stats.sum_x + n * (x + ax) / 2) / steps, "y": (stats.sum_y + n * (y + ay) / 2) / steps}
+        steps, k = stats.steps + n, 1 + len(mates)
+        # The outfield's mean over the attack's steps: the carrier's straight line beside its teammates.
+        during = ((x + ax) / 2 + sum(p[0] for p in mates)) / k, ((y + ay) / 2 + sum(p[1] for p in mates)) / k
+        mean = {"x": (stats.sum_x + n * during[0]) / steps, "y": (stats.sum_y + n * during[1]) / steps}
         area_of = {"x": pitch.area_x, "y": pitch.area_y}
         keeps = all(area is None or area_of[axis](mean[axis] - s.area_margin) == area
                     == area_of[axis](mean[axis] + s.area_margin) for axis, area in areas.items())
@@ -394,6 +397,9 @@ class TeamSettings:
     """With Pass asked, the carrier keeps the ball this many steps before it looks for a pass..."""
     hold_pass_every: int = 20
     """...and this many when Hold Ball is asked too (the ball is nobody's while a pass is in flight)."""
+    hold_shot_share: float = 0.85
+    """With Hold Ball and a Shot Type asked, the carrier shoots only once the team has held the ball for this
+    share of the episode's steps (a shot hands the ball to the keeper; the criterion asks 80% held)."""
     pass_pressure: float = 0.0
     """Above 0: the carrier passes when an opponent comes this near, and not by ``pass_every``; a rule on what the
     policy sees (the nearest opponent's distance), where the steps on the ball are not in its features..."""
@@ -518,10 +524,17 @@ class TeamStylePlayer:
                 self._receiver, self._pass_direction, self._held = mate, face, 0
                 return A_SHORT_PASS
         carry_style = dict(style)
-        shot = any(style.get(z, 0.0) >= 0.5 for z in ("shot_goal_area", "shot_penalty_area"))
-        if formation is not None and not shot:
-            carry_style[_FORMATION_AREAS[formation]] = 1.0  # the carrier heads for the formation's third
-        return self._players[k]._carry(view, carry_style, x, y, sticky, env.team_stats(self.team).moves)
+        stats = env.team_stats(self.team)
+        duration = env.scenario.game_duration
+        if hold and stats.hold_steps < s.hold_shot_share * duration:
+            carry_style = {name: value for name, value in style.items() if not name.startswith("shot_")}
+        if formation is not None:
+            carry_style[_FORMATION_AREAS[formation]] = 1.0  # the carrier heads for the formation's third...
+        player = self._players[k]
+        # ...and with a Shot Type too, attacks once the team's mean x stays in that third (StylePlayer._paced).
+        paced, wait = player._paced(carry_style, stats, duration, x, y,
+                                    [pos[j] for j in range(len(pos)) if j != k])
+        return player._carry(view, paced, x, y, sticky, stats.moves, wait)
 
     def _support(self, view, style, formation, k, carrier, pos, sticky) -> int:
         s = self.settings
