@@ -244,7 +244,10 @@ class StylePlayer:
         return direction_action(dx, dy)
 
     def _carry(self, view, style: dict[str, float], x: float, y: float, sticky: np.ndarray,
-               moves: dict[str, int], wait: tuple[float | None, float | None] = (None, None)) -> int:
+               moves: dict[str, int], wait: tuple[float | None, float | None] = (None, None),
+               clearance: tuple[float, float] | None = None) -> int:
+        """The carrier's action: ``wait`` as for :meth:`_area_target`, ``clearance`` (distance, weight) in place
+        of the settings' ``clearance`` and ``clearance_weight``."""
         s = self.settings
         zone = next((z for z in ("goal_area", "penalty_area") if style.get(f"shot_{z}", 0.0) >= 0.5), None)
         if zone is not None:
@@ -284,7 +287,7 @@ class StylePlayer:
                     return at_goal
                 self._after_shot = s.shot_release_steps
                 return A_SHOT
-            return self._towards(view, x, y, tx - x, ty - y)
+            return self._towards(view, x, y, tx - x, ty - y, clearance)
         dx, dy = tx - x, ty - y
         r = math.hypot(dx, dy)
         if r < s.hold_radius:
@@ -293,12 +296,14 @@ class StylePlayer:
             # alone, so that a policy which sees the position can copy it.
             ux, uy = (-dx / r, -dy / r) if r > 1e-6 else (1.0, 0.0)  # from the middle to the carrier
             dx, dy = -uy * s.hold_radius + dx * 0.5, ux * s.hold_radius + dy * 0.5
-        return self._towards(view, x, y, dx, dy)
+        return self._towards(view, x, y, dx, dy, clearance)
 
-    def _towards(self, view, x: float, y: float, dx: float, dy: float) -> int:
+    def _towards(self, view, x: float, y: float, dx: float, dy: float,
+                 clearance: tuple[float, float] | None = None) -> int:
         """Of the eight directions, the one whose position a few steps on is nearest the aim (dx, dy ahead)
         while keeping clear of where the opponents can get to by then."""
         s = self.settings
+        keep, weight = clearance or (s.clearance, s.clearance_weight)
         tx, ty = x + dx, y + dy
         reach = s.lookahead_steps * s.carry_speed
         best, best_score = 0, -math.inf
@@ -313,7 +318,7 @@ class StylePlayer:
                 # Where the opponent gets to in the same steps, running at the carrier's new position.
                 gap = math.hypot(px - float(ox), py - float(oy))
                 gap_after = max(gap - s.lookahead_steps * s.defender_speed, 0.0)
-                score -= s.clearance_weight * max(s.clearance - gap_after, 0.0)
+                score -= weight * max(keep - gap_after, 0.0)
             if abs(py) > _TOUCHLINE_Y - 0.02 or px > 1.0 - 0.01 or px < -1.0 + 0.01:
                 score -= 1.0  # off the pitch
             if score > best_score:
@@ -400,6 +405,9 @@ class TeamSettings:
     hold_shot_share: float = 0.85
     """With Hold Ball and a Shot Type asked, the carrier shoots only once the team has held the ball for this
     share of the episode's steps (a shot hands the ball to the keeper; the criterion asks 80% held)."""
+    hold_clearance: tuple[float, float] | None = (0.1, 3.0)
+    """With Hold Ball asked, the carrier keeps this far from where an opponent can be, weighing each unit short
+    of it as this many units of distance from its aim (None: the player's own ``clearance``)."""
     pass_pressure: float = 0.0
     """Above 0: the carrier passes when an opponent comes this near, and not by ``pass_every``; a rule on what the
     policy sees (the nearest opponent's distance), where the steps on the ball are not in its features..."""
@@ -534,7 +542,7 @@ class TeamStylePlayer:
         # ...and with a Shot Type too, attacks once the team's mean x stays in that third (StylePlayer._paced).
         paced, wait = player._paced(carry_style, stats, duration, x, y,
                                     [pos[j] for j in range(len(pos)) if j != k])
-        return player._carry(view, paced, x, y, sticky, stats.moves, wait)
+        return player._carry(view, paced, x, y, sticky, stats.moves, wait, s.hold_clearance if hold else None)
 
     def _support(self, view, style, formation, k, carrier, pos, sticky) -> int:
         s = self.settings
