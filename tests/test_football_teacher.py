@@ -253,9 +253,10 @@ class _Pair(_Pitch):
 
     spec = GRF_TWO_PLAYER
 
-    def __init__(self, raw: dict, style: dict[str, float]) -> None:
+    def __init__(self, raw: dict, style: dict[str, float], stats: TeamStats | None = None) -> None:
         self._view = team_view(raw, 0)
         self._style = GRF_TWO_PLAYER.to_vector(style, fill_neutral=True)
+        self._stats = stats or TeamStats()
 
     def style(self, agent: str) -> np.ndarray:
         return self._style
@@ -275,6 +276,38 @@ def test_with_pass_pressure_the_pair_passes_when_an_opponent_comes_near_and_not_
     carrier = [ACTION_NAMES[team.act(_Pair(raw, {"pass": 1.0}))[0]] for _ in range(30)]
     assert (carrier[0] == "short_pass") is passes
     assert ("short_pass" in carrier) is passes
+
+
+def test_with_hold_ball_the_pair_shoots_only_once_the_episodes_possession_is_safe():
+    """Hold Ball with a penalty-area shot: in the box, facing the goal, the carrier holds on to the ball until
+    the team has had it for 85% of the episode's 400 steps, then shoots."""
+    from envs.football.teacher import TeamStylePlayer
+
+    raw = raw_observation(
+        left=[(-1.0, 0.0), (0.84, 0.0), (0.5, 0.2)], right=[(1.0, 0.0), (-0.5, 0.3), (-0.6, -0.3)],
+        ball=(0.84, 0.0, 0.1), owned_team=0, owned_player=1, left_sticky=[_sticky(RIGHT_BIT), [0] * 10])
+    style = {"hold_ball": 1.0, "shot_penalty_area": 1.0}
+    early = TeamStats(steps=100, hold_steps=90, sum_x=60.0)
+    assert ACTION_NAMES[TeamStylePlayer().act(_Pair(raw, style, early))[0]] != "shot"
+    safe = TeamStats(steps=350, hold_steps=345, sum_x=210.0)
+    assert ACTION_NAMES[TeamStylePlayer().act(_Pair(raw, style, safe))[0]] == "shot"
+    # Without Hold Ball it shoots at once.
+    assert ACTION_NAMES[TeamStylePlayer().act(_Pair(raw, {"shot_penalty_area": 1.0}, early))[0]] == "shot"
+
+
+def test_with_a_formation_the_pairs_carrier_attacks_only_when_the_teams_mean_x_stays_in_its_third():
+    from envs.football.teacher import TeamStylePlayer
+
+    raw = raw_observation(
+        left=[(-1.0, 0.0), (0.1, 0.0), (0.0, 0.2)], right=[(1.0, 0.0), (-0.5, 0.3), (-0.6, -0.3)],
+        ball=(0.1, 0.0, 0.1), owned_team=0, owned_player=1, left_sticky=[[0] * 10, [0] * 10])
+    def carrier(style, stats=None):
+        return ACTION_NAMES[TeamStylePlayer().act(_Pair(raw, style, stats))[0]]
+    # Retreat: no attack keeps the team's mean x in the back third, so the carrier takes the ball back.
+    assert carrier({"formation_retreat": 1.0, "shot_goal_area": 1.0, "move_run": 1.0}) == "left"
+    # Balanced, after 200 steps on the halfway line: an attack now keeps the mean in the middle third.
+    played = TeamStats(steps=200, sum_x=0.0)
+    assert carrier({"formation_balanced": 1.0, "shot_goal_area": 1.0, "move_run": 1.0}, played) == "right"
 
 
 class _Squad(_Pitch):
