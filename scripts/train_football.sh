@@ -39,8 +39,8 @@ if [ "$VERSION" = 0 ]; then DEFAULT_ENVS=2; DEFAULT_OVERLAP=false; DEFAULT_THREA
 elif [ "$SCENARIO" = grf-5v5 ]; then DEFAULT_ENVS=2; DEFAULT_OVERLAP=true; DEFAULT_THREADS=1
 else DEFAULT_ENVS=8; DEFAULT_OVERLAP=true; DEFAULT_THREADS=1
 fi
-# The v0 policies are in checkpoints/<scenario>-v0 once a later one ships (single-player), else in
-# checkpoints/<scenario>; a v1 run trains in runs/<scenario>-v1 until it ships.
+# The v0 policies are in checkpoints/<scenario>-v0 once a later one ships (every scenario since 2026-12-21),
+# else in checkpoints/<scenario>; a v1 run trains in runs/<scenario>-v1 until it ships.
 V0_DIR="checkpoints/$SCENARIO"; if [ -d "checkpoints/$SCENARIO-v0" ]; then V0_DIR="checkpoints/$SCENARIO-v0"; fi
 if [ "$VERSION" = 0 ]; then RUN_DIR="${RUN_DIR:-$V0_DIR}"; else RUN_DIR="${RUN_DIR:-runs/$SCENARIO-v1}"; fi
 if [ "$VERSION" = 0 ]; then
