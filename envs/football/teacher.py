@@ -19,12 +19,16 @@ single-player scenario from the env's latest :class:`~envs.football.team_view.Te
 * **Area X / Area Y** with a Move Type: win the ball, carry it to the middle of
   the asked third and channel, and circle there; with no area asked in a group,
   the player keeps its coordinate in it.
+* **A Shot Type beside an area**: both criteria judge the whole episode, so the
+  carrier keeps to the area and attacks the zone only once the attack leaves the
+  episode's mean position inside it (``StylePlayer._paced``).
 * **Area X / Area Y** alone: nothing asks for the ball, so the player sprints to
   the area's middle without it and stands there.
 * **Move Type**: with the ball it dribbles (the dribble toggle on) or runs (both
   toggles off) as asked, and sprints only within the 20% of moves that the
   criterion leaves to other kinds: for the last stretch into a shot zone, or the
-  long way to an area.
+  long way to an area. With no Move Type asked it sprints in up to
+  ``free_sprint_share`` of its moves, so that no kind's criterion is met unasked.
 
 Without the ball, when it needs it, it runs (sprinting when far) to where the
 ball will be a few steps on, goal-side of an opposing carrier and then into it.
@@ -181,16 +185,17 @@ class StylePlayer:
         aims = s.goal_area_aims if zone == "goal_area" else s.penalty_area_aims
         ax, ay = aims[len(aims) // 2]
         n = s.attack_slack * math.hypot(ax - x, ay - y) / s.attack_speed
-        steps, k = stats.steps + n, 1 + len(mates)
+        steps, outfield = stats.steps + n, 1 + len(mates)
         # The outfield's mean over the attack's steps: the carrier's straight line beside its teammates.
-        during = ((x + ax) / 2 + sum(p[0] for p in mates)) / k, ((y + ay) / 2 + sum(p[1] for p in mates)) / k
+        during = (((x + ax) / 2 + sum(p[0] for p in mates)) / outfield,
+                  ((y + ay) / 2 + sum(p[1] for p in mates)) / outfield)
         mean = {"x": (stats.sum_x + n * during[0]) / steps, "y": (stats.sum_y + n * during[1]) / steps}
         area_of = {"x": pitch.area_x, "y": pitch.area_y}
         keeps = all(area is None or area_of[axis](mean[axis] - s.area_margin) == area
                     == area_of[axis](mean[axis] + s.area_margin) for axis, area in areas.items())
         if keeps and stats.steps + n <= duration:
-            return {k: v for k, v in style.items() if not k.startswith("area_")}, (None, None)
-        held = {k: v for k, v in style.items() if not k.startswith("shot_")}
+            return {name: v for name, v in style.items() if not name.startswith("area_")}, (None, None)
+        held = {name: v for name, v in style.items() if not name.startswith("shot_")}
         return held, (s.wait_x if areas["x"] is None else None, 0.0 if areas["y"] is None else None)
 
     @staticmethod
@@ -345,10 +350,8 @@ class StylePlayer:
         return points[self._aim_index]
 
     @staticmethod
-    def _nearest_opponent(view, x: float, y: float, keeper: bool = True) -> float:
-        """The distance to the nearest opponent (``keeper=False``: outfield only; the goalkeeper is first)."""
-        players = view.opp_pos if keeper else view.opp_pos[1:]
-        return min((math.hypot(x - float(ox), y - float(oy)) for ox, oy in players), default=math.inf)
+    def _nearest_opponent(view, x: float, y: float) -> float:
+        return min((math.hypot(x - float(ox), y - float(oy)) for ox, oy in view.opp_pos), default=math.inf)
 
     def _inside(self, zone: str, x: float, y: float) -> bool:
         m = self.settings.zone_margin
@@ -442,7 +445,10 @@ class TeamStylePlayer:
     * **Hold Ball**, **Pass**, **Shot Type** or **Move Type** asked: the player nearer to where the ball will
       be chases it (both do against an opposing carrier), and the carrier plays as the single-player teacher
       does (:class:`StylePlayer`: the asked move kind, into the asked shot zone and shooting, or to the
-      asked formation's third and circling there with the ball, clear of the opponents).
+      asked formation's third and circling there with the ball, clear of the opponents). With a Shot Type
+      and a formation it attacks only once the team's mean x stays in the formation's third; with Hold Ball
+      it keeps ``hold_clearance`` from the opponents and shoots only after ``hold_shot_share`` of the steps
+      on the ball.
     * **Pass**: every ``pass_every`` steps on the ball the carrier faces a teammate within ``pass_range``
       whose passing line is clear and presses short pass, keeping that direction until the ball leaves
       (gfootball picks the receiver by the direction); the teammate stands still for the pass, then runs to
