@@ -22,12 +22,11 @@ class _Pitch:
 
     spec = GRF_SINGLE_PLAYER
     scenario = SINGLE_PLAYER_V1
-    _stats = TeamStats()  # a first step's record, unless the constructor gets one (the teachers only read it)
 
     def __init__(self, raw: dict, style: dict[str, float], stats: TeamStats | None = None) -> None:
         self._view = team_view(raw, 0)
-        self._style = GRF_SINGLE_PLAYER.to_vector(style, fill_neutral=True)
-        self._stats = stats or TeamStats()
+        self._style = self.spec.to_vector(style, fill_neutral=True)
+        self._stats = stats or TeamStats()  # default: a first step's record
 
     def team_view(self, team: str):
         assert team == "team_0"
@@ -253,11 +252,6 @@ class _Pair(_Pitch):
 
     spec = GRF_TWO_PLAYER
 
-    def __init__(self, raw: dict, style: dict[str, float], stats: TeamStats | None = None) -> None:
-        self._view = team_view(raw, 0)
-        self._style = GRF_TWO_PLAYER.to_vector(style, fill_neutral=True)
-        self._stats = stats or TeamStats()
-
     def style(self, agent: str) -> np.ndarray:
         return self._style
 
@@ -315,10 +309,6 @@ class _Squad(_Pitch):
 
     spec = GRF_5V5
     teams = ("team_0",)
-
-    def __init__(self, raw: dict, style: dict[str, float]) -> None:
-        self._view = team_view(raw, 0)
-        self._style = GRF_5V5.to_vector(style, fill_neutral=True)
 
 
 def test_a_pass_the_engine_does_not_play_is_given_up_and_the_carrier_attacks_again():

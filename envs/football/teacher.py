@@ -119,6 +119,11 @@ class PlayerSettings:
     """...or straight into it from nearer than this."""
 
 
+def _asked_zone(style: dict[str, float]) -> str | None:
+    """The shot zone a style asks for (``goal_area`` / ``penalty_area``), or None."""
+    return next((z for z in ("goal_area", "penalty_area") if style.get(f"shot_{z}", 0.0) >= 0.5), None)
+
+
 def direction_action(dx: float, dy: float) -> int:
     """The direction action closest to the displacement (dx, dy) in the team's frame."""
     sector = int(round(math.atan2(dy, dx) / (math.pi / 4))) % 8
@@ -176,7 +181,7 @@ class StylePlayer:
         middle line when no Area Y is. The mean is the outfield's: ``mates``, the carrier's outfield teammates,
         are taken to stay where they are. Returns the style to carry by and where to wait on an axis whose area
         is not asked (None: where the carrier is); either style alone is returned as given."""
-        zone = next((z for z in ("goal_area", "penalty_area") if style.get(f"shot_{z}", 0.0) >= 0.5), None)
+        zone = _asked_zone(style)
         areas = {axis: next((a for a in names if style.get(f"area_{axis}_{a}", 0.0) >= 0.5), None)
                  for axis, names in (("x", pitch.AREA_X), ("y", pitch.AREA_Y))}
         if zone is None or not any(areas.values()):
@@ -254,7 +259,7 @@ class StylePlayer:
         """The carrier's action: ``wait`` as for :meth:`_area_target`, ``clearance`` (distance, weight) in place
         of the settings' ``clearance`` and ``clearance_weight``."""
         s = self.settings
-        zone = next((z for z in ("goal_area", "penalty_area") if style.get(f"shot_{z}", 0.0) >= 0.5), None)
+        zone = _asked_zone(style)
         if zone is not None:
             tx, ty = self._aim(view, zone, x, y)
         else:
@@ -522,8 +527,7 @@ class TeamStylePlayer:
             return self._pass_direction or IDLE  # keep the pass's direction until the ball leaves
         hold = style.get("hold_ball", 0.0) >= 0.5
         if s.pass_pressure > 0.0:
-            due = min(math.hypot(float(ox) - x, float(oy) - y) for ox, oy in view.opp_pos) <= (
-                s.hold_pass_pressure if hold else s.pass_pressure)
+            due = StylePlayer._nearest_opponent(view, x, y) <= (s.hold_pass_pressure if hold else s.pass_pressure)
         else:
             due = self._held >= (s.hold_pass_every if hold else s.pass_every)
         if style.get("pass", 0.0) >= 0.5 and due:
