@@ -334,6 +334,38 @@ def test_a_pass_the_engine_does_not_play_is_given_up_and_the_carrier_attacks_aga
     assert carrier[6 + settings.pass_timeout:] == ["right"] * 5 + ["short_pass"]
 
 
+def _squad_carrier(style: dict[str, float], opponent=(0.7, 0.3), stats: TeamStats | None = None) -> str:
+    """The squad carrier's action at the centre spot, its teammates behind it, ``opponent`` the nearest."""
+    from envs.football.teacher import SquadStylePlayer
+
+    raw = raw_observation(
+        left=[(-1.0, 0.0), (0.0, 0.0), (-0.2, 0.2), (-0.3, -0.2), (-0.5, 0.0)],
+        right=[(1.0, 0.0), opponent, (0.6, -0.3), (0.7, 0.35), (0.7, -0.35)],
+        ball=(0.0, 0.0, 0.1), owned_team=0, owned_player=1)
+    return ACTION_NAMES[SquadStylePlayer().act(_Squad(raw, style, stats))[0]]
+
+
+_NO_MOVE = {"move_run": 0.0, "move_dribble": 0.0, "move_sprint": 0.0, "pass": 0.0, "goal": 1.0}
+
+
+def test_the_squad_carrier_sprints_within_its_free_share_only_when_no_move_type_is_asked():
+    """After 10 running moves, with no Move Type asked the carrier starts a sprint (so that running does not hold
+    the 80% that Move Type run's criterion asks unasked); with run asked it keeps running at the goal."""
+    played = TeamStats(moves={"run": 10, "dribble": 0, "sprint": 0})
+    assert _squad_carrier(_NO_MOVE, stats=played) == "sprint"
+    assert _squad_carrier({**_NO_MOVE, "move_run": 1.0}, stats=played) == "right"
+
+
+@pytest.mark.parametrize("ahead", [0.08, 0.1, 0.12, 0.15])
+def test_at_hold_ball_1_the_squad_carrier_steers_around_an_opponent_it_runs_at_below(ahead):
+    """An opponent ``ahead`` of the carrier on its way to the goal: at Hold Ball 0 and 0.5 it runs straight on
+    (the team's clearance weight 0.3), at 1 it turns away (``hold_clearance``: 0.1 at weight 2)."""
+    style = {**_NO_MOVE, "move_run": 1.0}
+    for hold in (0.0, 0.5):
+        assert _squad_carrier({**style, "hold_ball": hold}, opponent=(ahead, 0.0)) == "right"
+    assert _squad_carrier({**style, "hold_ball": 1.0}, opponent=(ahead, 0.0)) != "right"
+
+
 def _short_5v5_v1(monkeypatch, steps: int) -> None:
     import dataclasses
 

@@ -597,9 +597,9 @@ class SquadSettings:
     """The team's line along the pitch at Formation 0 and 1 (Table 12's formation is the outfield mean x)..."""
     follow_ball: float = 0.35
     """...moved this share of the ball's x toward it."""
-    spread_y: tuple[float, float] = (0.08, 0.3)
+    spread_y: tuple[float, float] = (0.02, 0.36)
     """How far the wide players stand from the pitch's long axis at Spacing 0 and 1..."""
-    depth: tuple[float, float] = (0.05, 0.2)
+    depth: tuple[float, float] = (0.0, 0.25)
     """...and how far ahead of and behind the line the front and back players stand."""
     pass_every: tuple[float, float] = (70.0, 6.0)
     """Steps on the ball before the carrier looks for a pass, at Pass 0 and 1 (Hold Ball 1 doubles them)..."""
@@ -614,10 +614,15 @@ class SquadSettings:
     shoot_from_goal: float = 0.3
     """At Goal from this on (or a Shot Type asked) the carrier heads for a shot zone and shoots; below it, for
     the front of the formation's line, and keeps the ball there."""
-    pressers: tuple[float, float] = (1.0, 3.0)
-    """Players who go for an opposing carrier at Get Possession 0 and 1 (the rest keep their spots)."""
+    pressers: tuple[float, float] = (0.0, 4.0)
+    """Players who go for an opposing carrier at Get Possession 0 and 1 (the rest keep their spots; at 0 only a
+    loose ball is chased)."""
+    hold_clearance: tuple[float, float] = (0.1, 2.0)
+    """Above Hold Ball 0.5 the carrier keeps farther from where opponents can get to, up to this distance and
+    weight at Hold Ball 1 (at 0.5 and below: the player's own ``clearance`` and ``clearance_weight``)."""
     mixed_move: str = "run"
-    """The move kind when several Move Type options are asked (the one asked when only one is)."""
+    """The move kind when several Move Type options are asked (the one asked when only one is; with none asked,
+    the carry's free sprints, :attr:`PlayerSettings.free_sprint_share`)."""
     last_man_from: float = 0.6
     """At Lose Goal from this on one player stays back as the last defender, at ``last_man_x``."""
     last_man_x: float = -0.7
@@ -637,10 +642,12 @@ class SquadStylePlayer:
       the others straight at the ball; the rest keep their spots. A loose ball is chased by the nearest.
     * With the ball the carrier plays the single-player teacher's carry (:class:`StylePlayer`): toward the asked
       shot zone and shooting (the penalty area when none is asked) at **Goal** from ``shoot_from_goal``, else to
-      the front of the line and circling there; in the asked **Move Type**.
+      the front of the line and circling there; in the asked **Move Type** (none asked: sprinting in up to
+      ``free_sprint_share`` of the moves, running otherwise).
     * **Pass** (and **Hold Ball**, against it) sets how long the carrier keeps the ball before it passes to the
       most forward teammate in range with a clear lane; under pressure it passes at once. The receiver stands
-      still for the pass, then runs to the ball.
+      still for the pass, then runs to the ball. Above Hold Ball 0.5 the carrier also keeps farther from the
+      opponents (``hold_clearance``).
     * **Lose Goal** from ``last_man_from``: one player stays back as the last defender.
 
     ``team`` is ``team_0`` or ``team_1`` (each team's view is in its own frame). ``act(env)`` returns one action
@@ -729,7 +736,7 @@ class SquadStylePlayer:
         actions = []
         for k in range(n):
             x, y = pos[k]
-            if k == chasers[0]:
+            if chasers and k == chasers[0]:
                 actions.append(self._players[k]._chase(view, x, y, sticky[k]))
             elif k in chasers:
                 actions.append(self._players[k]._run_at(bx, by, x, y, sticky[k]))
@@ -757,10 +764,11 @@ class SquadStylePlayer:
                 self._receiver, self._pass_direction, self._held, self._pass_steps = mate, face, 0, 0
                 return A_SHORT_PASS
         # One move kind: the only one asked, else ``mixed_move`` if asked, else running (Table 12's baseline asks
-        # all three).
+        # all three); with none asked, no kind: the carry sprints in up to its free share, so that no kind's
+        # criterion is met unasked.
         kinds = [kind for kind in ("run", "dribble", "sprint") if style.get(f"move_{kind}", 0.0) >= 0.5]
         kind = kinds[0] if len(kinds) == 1 else s.mixed_move if s.mixed_move in kinds else "run"
-        carry_style = {f"move_{kind}": 1.0}
+        carry_style = {f"move_{kind}": 1.0} if kinds else {}
         zones = [z for z in ("shot_goal_area", "shot_penalty_area") if style.get(z, 0.0) >= 0.5]
         if zones or style.get("goal", 0.5) >= s.shoot_from_goal:
             carry_style[zones[-1] if zones else "shot_penalty_area"] = 1.0
@@ -772,7 +780,14 @@ class SquadStylePlayer:
         if player._after_shot > 0:
             player._after_shot -= 1
             return direction_action(1.0 - x, -y)
-        return player._carry(view, carry_style, x, y, sticky, env.team_stats(self.team).moves)
+        return player._carry(view, carry_style, x, y, sticky, env.team_stats(self.team).moves,
+                             clearance=self._clearance(player.settings, style.get("hold_ball", 0.5)))
+
+    def _clearance(self, player: PlayerSettings, hold: float) -> tuple[float, float]:
+        """The carrier's (distance, weight) from the opponents at Hold Ball ``hold`` (see ``hold_clearance``)."""
+        t = 2.0 * hold - 1.0
+        keep, weight = self.settings.hold_clearance
+        return _lerp(player.clearance, keep, t), _lerp(player.clearance_weight, weight, t)
 
 class SquadTeacher:
     """The 5v5 teacher for every agent of the env: a :class:`SquadStylePlayer` for each of its teams (``team_0``
