@@ -320,10 +320,10 @@ def test_a_pass_the_engine_does_not_play_is_given_up_and_the_carrier_attacks_aga
     from envs.football.teacher import SquadSettings, SquadStylePlayer
 
     facing_mate = _sticky(0)  # the left direction (toward the one teammate in range) is held
-    raw = raw_observation(
-        left=[(-1.0, 0.0), (0.0, 0.0), (-0.2, 0.0), (-0.7, 0.3), (-0.7, -0.3)],
+    raw = raw_observation(  # in our own half, where a pass may go back
+        left=[(-1.0, 0.0), (-0.1, 0.0), (-0.3, 0.0), (-0.8, 0.3), (-0.8, -0.3)],
         right=[(1.0, 0.0), (0.6, 0.3), (0.6, -0.3), (0.7, 0.35), (0.7, -0.35)],
-        ball=(0.0, 0.0, 0.1), owned_team=0, owned_player=1, left_sticky=[facing_mate] + [[0] * 10] * 3)
+        ball=(-0.1, 0.0, 0.1), owned_team=0, owned_player=1, left_sticky=[facing_mate] + [[0] * 10] * 3)
     pitch = _Squad(raw, {"pass": 1.0, "hold_ball": 0.0, "goal": 1.0})
     settings = SquadSettings()
     team = SquadStylePlayer(settings)
@@ -364,6 +364,25 @@ def test_at_hold_ball_1_the_squad_carrier_steers_around_an_opponent_it_runs_at_b
     for hold in (0.0, 0.5):
         assert _squad_carrier({**style, "hold_ball": hold}, opponent=(ahead, 0.0)) == "right"
     assert _squad_carrier({**style, "hold_ball": 1.0}, opponent=(ahead, 0.0)) != "right"
+
+
+def test_attacking_in_the_opponents_half_the_squad_carrier_passes_forward_only_unless_pressed():
+    """With Pass 1 the carrier looks for a pass after 6 steps. From our own half it passes back to the one
+    teammate in range (its 6th action turns to it); from the opponents' half, the same teammate 0.2 behind it, it carries on toward the box
+    instead, unless an opponent presses it."""
+    from envs.football.teacher import SquadStylePlayer
+
+    def sixth(carrier_x: float, opponent=(0.6, 0.3)) -> str:
+        raw = raw_observation(
+            left=[(-1.0, 0.0), (carrier_x, 0.0), (carrier_x - 0.2, 0.0), (-0.8, 0.3), (-0.8, -0.3)],
+            right=[(1.0, 0.0), opponent, (0.6, -0.3), (0.7, 0.35), (0.7, -0.35)],
+            ball=(carrier_x, 0.0, 0.1), owned_team=0, owned_player=1)
+        team, pitch = SquadStylePlayer(), _Squad(raw, {"pass": 1.0, "hold_ball": 0.0, "goal": 1.0})
+        return [ACTION_NAMES[team.act(pitch)[0]] for _ in range(6)][-1]
+
+    assert sixth(-0.1) == "left"  # turning to the teammate behind, to pass
+    assert sixth(0.1) == "right"
+    assert sixth(0.1, opponent=(0.14, 0.0)) == "left"
 
 
 def _short_5v5_v1(monkeypatch, steps: int) -> None:

@@ -608,6 +608,10 @@ class SquadSettings:
     pass_range: tuple[float, float] = (0.08, 0.45)
     """It passes only to a teammate this far away, with no opponent within ``lane_clearance`` of the line."""
     lane_clearance: float = 0.04
+    pass_back: float = 0.05
+    """In the opponents' half, when the carrier attacks (see ``shoot_from_goal``) and no opponent presses it, it
+    passes only to a teammate at most this far behind it (a pass back from the edge of the final third undid
+    the attack)."""
     pass_timeout: int = 6
     """A pass the engine has not played this many steps after it was pressed is given up (the carrier would
     otherwise keep running the pass's way)."""
@@ -627,9 +631,12 @@ class SquadSettings:
     """At Lose Goal from this on one player stays back as the last defender, at ``last_man_x``."""
     last_man_x: float = -0.7
     offside_margin: float = 0.02
-    player: PlayerSettings | None = field(default_factory=lambda: PlayerSettings(clearance_weight=0.3))
+    player: PlayerSettings | None = field(
+        default_factory=lambda: PlayerSettings(clearance_weight=0.3, penalty_shot_x=0.69))
     """Each player's margins (None: :class:`PlayerSettings`' own); the team's default weighs the clearance from
-    opponents 0.3 (1.5 in the drills): among five of them the carrier otherwise turns back toward its own goal."""
+    opponents 0.3 (1.5 in the drills): among five of them the carrier otherwise turns back toward its own goal;
+    and it shoots from anywhere in the penalty area (from x 0.8 in the drills): five defenders take the ball at
+    the box's edge."""
 
 
 class SquadStylePlayer:
@@ -645,7 +652,8 @@ class SquadStylePlayer:
       the front of the line and circling there; in the asked **Move Type** (none asked: sprinting in up to
       ``free_sprint_share`` of the moves, running otherwise).
     * **Pass** (and **Hold Ball**, against it) sets how long the carrier keeps the ball before it passes to the
-      most forward teammate in range with a clear lane; under pressure it passes at once. The receiver stands
+      most forward teammate in range with a clear lane (attacking in the opponents' half, none more than
+      ``pass_back`` behind it); under pressure it passes at once. The receiver stands
       still for the pass, then runs to the ball. Above Hold Ball 0.5 the carrier also keeps farther from the
       opponents (``hold_clearance``).
     * **Lose Goal** from ``last_man_from``: one player stays back as the last defender.
@@ -752,8 +760,11 @@ class SquadStylePlayer:
         passing = style.get("pass", 0.5)
         every = _lerp(*s.pass_every, passing) * (1.0 + style.get("hold_ball", 0.5))
         pressed = StylePlayer._nearest_opponent(view, x, y) < s.pressed_pass
+        zones = [z for z in ("shot_goal_area", "shot_penalty_area") if style.get(z, 0.0) >= 0.5]
+        attacks = bool(zones) or style.get("goal", 0.5) >= s.shoot_from_goal
         if passing > 0.0 and (self._held >= every or pressed):
-            mates = [j for j in range(len(pos)) if j != k
+            behind = s.pass_back if attacks and x >= 0.0 and not pressed else math.inf
+            mates = [j for j in range(len(pos)) if j != k and pos[j][0] >= x - behind
                      and s.pass_range[0] <= math.hypot(pos[j][0] - x, pos[j][1] - y) <= s.pass_range[1]
                      and _lane_clear(view, x, y, *pos[j], s.lane_clearance)]
             if mates:
@@ -769,8 +780,7 @@ class SquadStylePlayer:
         kinds = [kind for kind in ("run", "dribble", "sprint") if style.get(f"move_{kind}", 0.0) >= 0.5]
         kind = kinds[0] if len(kinds) == 1 else s.mixed_move if s.mixed_move in kinds else "run"
         carry_style = {f"move_{kind}": 1.0} if kinds else {}
-        zones = [z for z in ("shot_goal_area", "shot_penalty_area") if style.get(z, 0.0) >= 0.5]
-        if zones or style.get("goal", 0.5) >= s.shoot_from_goal:
+        if attacks:
             carry_style[zones[-1] if zones else "shot_penalty_area"] = 1.0
         else:
             line = self._line(view, style)
