@@ -385,6 +385,23 @@ def test_attacking_in_the_opponents_half_the_squad_carrier_passes_forward_only_u
     assert sixth(0.1, opponent=(0.14, 0.0)) == "left"
 
 
+def test_with_no_shot_type_asked_the_squad_shoots_from_outside_the_box_and_with_one_from_its_zone():
+    """Facing the goal at x 0.65, just outside the penalty area: with Goal 1 and no Shot Type asked the carrier
+    shoots (so that neither zone's shots count unasked); with the penalty area asked it carries on into it."""
+    from envs.football.teacher import SquadStylePlayer
+
+    def action(style: dict[str, float]) -> str:
+        raw = raw_observation(
+            left=[(-1.0, 0.0), (0.65, 0.0), (0.3, 0.2), (0.3, -0.2), (0.0, 0.0)],
+            right=[(1.0, 0.0), (0.2, 0.3), (0.2, -0.3), (0.1, 0.35), (0.1, -0.35)],
+            ball=(0.65, 0.0, 0.1), owned_team=0, owned_player=1, left_sticky=[_sticky(RIGHT_BIT)] + [[0] * 10] * 3)
+        return ACTION_NAMES[SquadStylePlayer().act(_Squad(raw, style))[0]]
+
+    style = {**_NO_MOVE, "move_run": 1.0, "shot_goal_area": 0.0, "shot_penalty_area": 0.0}
+    assert action(style) == "shot"
+    assert action({**style, "shot_penalty_area": 1.0}) == "right"
+
+
 def _short_5v5_v1(monkeypatch, steps: int) -> None:
     import dataclasses
 

@@ -291,12 +291,7 @@ class StylePlayer:
         if zone is not None:
             if self._inside(zone, x, y) and (zone != "penalty_area" or x >= s.penalty_shot_x
                                              or self._nearest_opponent(view, x, y) < s.pressed_distance):
-                # Face the goal, then press shot for one step: gfootball kicks on the button's release.
-                at_goal = direction_action(1.0 - x, -y)
-                if not sticky[at_goal - 1]:  # sticky bits 0-7 are direction actions 1-8
-                    return at_goal
-                self._after_shot = s.shot_release_steps
-                return A_SHOT
+                return self._shoot(x, y, sticky)
             return self._towards(view, x, y, tx - x, ty - y, clearance)
         dx, dy = tx - x, ty - y
         r = math.hypot(dx, dy)
@@ -307,6 +302,14 @@ class StylePlayer:
             ux, uy = (-dx / r, -dy / r) if r > 1e-6 else (1.0, 0.0)  # from the middle to the carrier
             dx, dy = -uy * s.hold_radius + dx * 0.5, ux * s.hold_radius + dy * 0.5
         return self._towards(view, x, y, dx, dy, clearance)
+
+    def _shoot(self, x: float, y: float, sticky: np.ndarray) -> int:
+        """Face the goal, then press shot for one step: gfootball kicks on the button's release."""
+        at_goal = direction_action(1.0 - x, -y)
+        if not sticky[at_goal - 1]:  # sticky bits 0-7 are direction actions 1-8
+            return at_goal
+        self._after_shot = self.settings.shot_release_steps
+        return A_SHOT
 
     def _towards(self, view, x: float, y: float, dx: float, dy: float,
                  clearance: tuple[float, float] | None = None) -> int:
@@ -618,6 +621,9 @@ class SquadSettings:
     shoot_from_goal: float = 0.3
     """At Goal from this on (or a Shot Type asked) the carrier heads for a shot zone and shoots; below it, for
     the front of the formation's line, and keeps the ball there."""
+    long_shot: tuple[float, float] = (0.62, 0.2)
+    """With no Shot Type asked, the attacking carrier shoots from outside the penalty area, as soon as it is this
+    far up the pitch and this near its long axis (with one asked it shoots from that zone only)."""
     pressers: tuple[float, float] = (0.0, 4.0)
     """Players who go for an opposing carrier at Get Possession 0 and 1 (the rest keep their spots; at 0 only a
     loose ball is chased)."""
@@ -648,7 +654,7 @@ class SquadStylePlayer:
     * **Get Possession**: that many players (``pressers``) go for an opposing carrier, the nearest goal-side,
       the others straight at the ball; the rest keep their spots. A loose ball is chased by the nearest.
     * With the ball the carrier plays the single-player teacher's carry (:class:`StylePlayer`): toward the asked
-      shot zone and shooting (the penalty area when none is asked) at **Goal** from ``shoot_from_goal``, else to
+      shot zone and shooting (none asked: from outside the box, ``long_shot``) at **Goal** from ``shoot_from_goal``, else to
       the front of the line and circling there; in the asked **Move Type** (none asked: sprinting in up to
       ``free_sprint_share`` of the moves, running otherwise).
     * **Pass** (and **Hold Ball**, against it) sets how long the carrier keeps the ball before it passes to the
@@ -790,6 +796,8 @@ class SquadStylePlayer:
         if player._after_shot > 0:
             player._after_shot -= 1
             return direction_action(1.0 - x, -y)
+        if attacks and not zones and x >= s.long_shot[0] and abs(y) <= s.long_shot[1]:
+            return player._shoot(x, y, sticky)
         return player._carry(view, carry_style, x, y, sticky, env.team_stats(self.team).moves,
                              clearance=self._clearance(player.settings, style.get("hold_ball", 0.5)))
 
