@@ -368,8 +368,8 @@ def test_at_hold_ball_1_the_squad_carrier_steers_around_an_opponent_it_runs_at_b
 
 def test_attacking_in_the_opponents_half_the_squad_carrier_passes_forward_only_unless_pressed():
     """With Pass 1 the carrier looks for a pass after 6 steps. From our own half it passes back to the one
-    teammate in range (its 6th action turns to it); from the opponents' half, the same teammate 0.2 behind it, it carries on toward the box
-    instead, unless an opponent presses it."""
+    teammate in range (its 6th action turns to it); from the opponents' half, the same teammate 0.2 behind it,
+    it carries on toward the box instead, unless an opponent presses it."""
     from envs.football.teacher import SquadStylePlayer
 
     def sixth(carrier_x: float, opponent=(0.6, 0.3)) -> str:

@@ -654,8 +654,8 @@ class SquadStylePlayer:
     * **Get Possession**: that many players (``pressers``) go for an opposing carrier, the nearest goal-side,
       the others straight at the ball; the rest keep their spots. A loose ball is chased by the nearest.
     * With the ball the carrier plays the single-player teacher's carry (:class:`StylePlayer`): toward the asked
-      shot zone and shooting (none asked: from outside the box, ``long_shot``) at **Goal** from ``shoot_from_goal``, else to
-      the front of the line and circling there; in the asked **Move Type** (none asked: sprinting in up to
+      shot zone and shooting (none asked: from outside the box, ``long_shot``) at **Goal** from
+      ``shoot_from_goal``, else to the front of the line and circling there; in the asked **Move Type** (none asked: sprinting in up to
       ``free_sprint_share`` of the moves, running otherwise).
     * **Pass** (and **Hold Ball**, against it) sets how long the carrier keeps the ball before it passes to the
       most forward teammate in range with a clear lane (attacking in the opponents' half, none more than
