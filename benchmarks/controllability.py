@@ -43,7 +43,7 @@ def run_study(args: argparse.Namespace) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description="controllability score of a multi-style policy")
-    parser.add_argument("--scenario", required=True, choices=scenario_names())
+    parser.add_argument("--scenario", choices=scenario_names())
     parser.add_argument("--policy", default="random", help="a checkpoint folder or file, or random")
     parser.add_argument("--episodes", type=int, default=4, help="episodes per setting and seed")
     parser.add_argument("--seeds", type=lambda t: [int(s) for s in t.split(",") if s], default=[0, 1])

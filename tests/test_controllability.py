@@ -105,3 +105,7 @@ def test_tiny_study_end_to_end(tmp_path):
         "shot_goal_area", "shot_penalty_area", "move_run", "move_dribble"}
     summary = (out / "summary.md").read_text()
     assert "Controllability per style parameter (controllable styles: " in summary
+    # The finished study scored again from its raw results alone, as the script's usage says.
+    again = subprocess.run([sys.executable, str(script), "--from-results", str(out)],
+                           capture_output=True, text=True, check=True)
+    assert again.stdout.strip().splitlines()[-1] == last
