@@ -655,8 +655,8 @@ class SquadStylePlayer:
       the others straight at the ball; the rest keep their spots. A loose ball is chased by the nearest.
     * With the ball the carrier plays the single-player teacher's carry (:class:`StylePlayer`): toward the asked
       shot zone and shooting (none asked: from outside the box, ``long_shot``) at **Goal** from
-      ``shoot_from_goal``, else to the front of the line and circling there; in the asked **Move Type** (none asked: sprinting in up to
-      ``free_sprint_share`` of the moves, running otherwise).
+      ``shoot_from_goal``, else to the front of the line and circling there; in the asked **Move Type** (none
+      asked: sprinting in up to ``free_sprint_share`` of the moves, running otherwise).
     * **Pass** (and **Hold Ball**, against it) sets how long the carrier keeps the ball before it passes to the
       most forward teammate in range with a clear lane (attacking in the opponents' half, none more than
       ``pass_back`` behind it); under pressure it passes at once. The receiver stands
@@ -806,6 +806,7 @@ class SquadStylePlayer:
         t = 2.0 * hold - 1.0
         keep, weight = self.settings.hold_clearance
         return _lerp(player.clearance, keep, t), _lerp(player.clearance_weight, weight, t)
+
 
 class SquadTeacher:
     """The 5v5 teacher for every agent of the env: a :class:`SquadStylePlayer` for each of its teams (``team_0``
