@@ -413,7 +413,7 @@ HIGHWAY_SCENARIO = register_scenario(Scenario(
 ))
 
 SINGLE_PLAYER_SCENARIO = register_scenario(Scenario(
-    name="grf-single-player", spec=GRF_SINGLE_PLAYER, versions=(0, 1, 2, 3),
+    name="grf-single-player", spec=GRF_SINGLE_PLAYER, versions=(0, 1, 2, 3, 4),
     env_factory=football_env_factory("envs.football.grf_single_player_v{}"), learner_team="team_0", n_actions=19,
     indicators={
         **{f"area_x_{a}": _option("mean_x", "mean x") for a in ("front", "middle", "back")},
@@ -435,7 +435,7 @@ SINGLE_PLAYER_SCENARIO = register_scenario(Scenario(
 ))
 
 TWO_PLAYER_SCENARIO = register_scenario(Scenario(
-    name="grf-two-player", spec=GRF_TWO_PLAYER, versions=(0, 1, 2),
+    name="grf-two-player", spec=GRF_TWO_PLAYER, versions=(0, 1, 2, 3),
     env_factory=football_env_factory("envs.football.grf_two_player_v{}"), learner_team="team_0", n_actions=19,
     indicators={
         "hold_ball": _option("hold_ball", "hold-ball ratio", "%", _PERCENT),
@@ -460,7 +460,7 @@ TWO_PLAYER_SCENARIO = register_scenario(Scenario(
 # Table 12 / Figure 13, with its directions; lose_goal weights the penalty for a goal conceded, so it lowers
 # goals conceded. 5v5 has no criteria, so any difference in the paper's direction counts (needed 0).
 FIVE_V_FIVE_SCENARIO = register_scenario(Scenario(
-    name="grf-5v5", spec=GRF_5V5, versions=(0, 1), env_factory=football_env_factory("envs.football.grf_5v5_v{}"),
+    name="grf-5v5", spec=GRF_5V5, versions=(0, 1, 2), env_factory=football_env_factory("envs.football.grf_5v5_v{}"),
     learner_team="team_0", n_actions=19,
     indicators={
         "win": Indicator("win", "win rate"),

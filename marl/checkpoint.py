@@ -82,6 +82,8 @@ def build_network(meta: Mapping[str, Any]) -> StyleActorCritic:
 
 
 # The tensors of a per-term critic that hold one entry per reward term (rows; value_moments: columns).
+_FIRST_LAYER = "obs_encoder.0.weight"
+"""The actor's first layer, whose inputs are the observation and then the agent's id."""
 _PER_TERM = ("value_head.{last}.weight", "value_head.{last}.bias", "value_loc", "value_scale", "value_moments")
 
 
@@ -90,7 +92,9 @@ def warm_start(net: StyleActorCritic, source: str | Path, scenario: str) -> dict
 
     The source must be of the same scenario, style spec and network shape; its env version may differ. A
     per-term critic's entries are matched by term name, so a new env version that adds, drops or reorders
-    terms keeps every value it shares with the old one; the others keep ``net``'s own initial values.
+    terms keeps every value it shares with the old one; the others keep ``net``'s own initial values. A
+    version whose observation appends values to the source's (the football episode memory) may take it too:
+    the new inputs get zero weights, so the network acts as the source did until training uses them.
     Returns the term names ``{"copied": [...], "fresh": [...]}`` (both empty for a scalar critic).
     """
     data = load_file(source)
@@ -105,14 +109,23 @@ def warm_start(net: StyleActorCritic, source: str | Path, scenario: str) -> dict
               "network": vars(net.config)}
     # A policy saved before a network setting existed was built with its default.
     saved = {**meta, "network": {**vars(type(net.config)()), **meta["network"]}}
+    appended = net.obs_dim - saved["obs_dim"]  # observation values the new version adds at its end
+    if appended > 0:
+        wanted["obs_dim"] = saved["obs_dim"]
     differ = [f"{name} {saved[name]!r} (this run: {value!r})" for name, value in wanted.items() if saved[name] != value]
     if (meta["value_terms"] is None) != (net.value_terms is None):
         differ.append("a per-term critic on one side and a scalar one on the other")
     if differ:
         raise CheckpointError(f"init_from: {source} has another network shape: {'; '.join(differ)}. "
                               "Give a run with the same network settings, or train from random weights")
-    weights = data["weights"] if "weights" in data else data["network"]
+    weights = dict(data["weights"] if "weights" in data else data["network"])
     own = net.state_dict()
+    if appended > 0 and _FIRST_LAYER in weights:
+        old = weights[_FIRST_LAYER]  # (hidden, obs_dim + n_ids) of the source
+        grown = old.new_zeros((old.shape[0], old.shape[1] + appended))
+        grown[:, :saved["obs_dim"]] = old[:, :saved["obs_dim"]]
+        grown[:, saved["obs_dim"] + appended:] = old[:, saved["obs_dim"]:]  # the agent ids follow the observation
+        weights[_FIRST_LAYER] = grown
     # A per-term critic's value rows and statistics follow the term names; every other tensor is copied whole.
     per_term = set() if net.value_terms is None else {
         name.format(last=len(net.value_head) - 1) for name in _PER_TERM}

@@ -118,3 +118,29 @@ def test_a_v2_football_run_starts_from_a_v1_run_and_its_resume_keeps_its_own_wei
         assert torch.equal(resumed.net.state_dict()["policy_head.2.weight"], saved["network"]["policy_head.2.weight"])
     finally:
         resumed.close()
+
+
+def test_an_observation_grown_at_its_end_gets_zero_weights_and_the_network_acts_as_before(tmp_path):
+    # The football envs with episode memory append their values to the v1 features.
+    source = _net(("speed",), seed=0)
+    _saved(tmp_path, source)
+    torch.manual_seed(2)
+    target = StyleActorCritic(obs_dim=8, style_dim=3, n_actions=4, n_ids=1, state_dim=None, config=SMALL,
+                              value_terms=("speed",))
+    warm_start(target, tmp_path, "highway")
+
+    obs, style = torch.randn(6, 5), torch.rand(6, 3)
+    mask, ids = torch.ones(6, 4, dtype=torch.bool), torch.zeros(6, dtype=torch.long)
+    memory = torch.randn(6, 3)
+    with torch.no_grad():
+        want = source(obs, style, mask, ids)
+        got = target(torch.cat([obs, memory], -1), style, mask, ids)
+    assert torch.allclose(got[0], want[0]) and torch.allclose(got[1], want[1])
+    first = target.state_dict()["obs_encoder.0.weight"]
+    assert torch.count_nonzero(first[:, 5:8]) == 0
+    assert torch.equal(first[:, 8:], source.state_dict()["obs_encoder.0.weight"][:, 5:])  # the agent-id column
+
+    smaller = StyleActorCritic(obs_dim=4, style_dim=3, n_actions=4, n_ids=1, state_dim=None, config=SMALL,
+                               value_terms=("speed",))
+    with pytest.raises(CheckpointError, match="obs_dim 5 \\(this run: 4\\)"):
+        warm_start(smaller, tmp_path, "highway")

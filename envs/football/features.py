@@ -16,6 +16,11 @@ of each): position (2), position relative to the agent (2), displacement (2),
 speed (1), distance to the agent (1), tiredness (1). Player slots keep the
 engine's order, which the scenario fixes by role, so a slot's role is
 implicit.
+
+Episode memory (the ``episode_memory`` group, last, in the envs built with
+``FootballScenario.memory_features``): what the team has done so far this
+episode, the quantities the style criteria judge at its end and the scripted
+teachers pace themselves by (:func:`envs.football.metrics.memory_values`).
 """
 
 from __future__ import annotations
@@ -45,6 +50,11 @@ A_SPRINT, A_RELEASE_DIRECTION, A_RELEASE_SPRINT = 13, 14, 15
 A_SLIDING, A_DRIBBLE, A_RELEASE_DRIBBLE = 16, 17, 18
 STICKY_SPRINT, STICKY_DRIBBLE = 8, 9
 
+MEMORY = ("mean_x", "mean_y", "hold_share", "run_share", "dribble_share", "sprint_share", "on_ball",
+          "on_ball_fine")
+"""The ``episode_memory`` values, in order (:func:`envs.football.metrics.memory_values`)."""
+ON_BALL_STEPS, ON_BALL_FINE_STEPS = 200.0, 20.0
+
 
 @dataclass(frozen=True)
 class FeatureLayout:
@@ -52,6 +62,7 @@ class FeatureLayout:
 
     n_own: int  # players per team, goalkeeper included
     n_opp: int
+    memory: bool = False  # the episode_memory group, last
 
     @property
     def groups(self) -> tuple[tuple[str, int], ...]:
@@ -71,6 +82,7 @@ class FeatureLayout:
             ("distance_to_ball", players - 1),
             ("active_area", 6),
             ("team_spacing", 1 if self.n_own - 1 >= 2 else 0),
+            ("episode_memory", len(MEMORY) if self.memory else 0),
         )
 
     @property
@@ -210,8 +222,10 @@ class FeatureEncoder:
             *(opp_ball_dist * 0.5).tolist(),
         ]
 
-    def encode(self, view: TeamView) -> tuple[np.ndarray, np.ndarray]:
+    def encode(self, view: TeamView, memory: list[float] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Features (k, dim) float32 and action masks (k, 19) int8 for the team's k agents.
+
+        ``memory``: the team's :func:`envs.football.metrics.memory_values`, which a layout with ``memory`` needs (and no other takes).
 
         Written group by group into one preallocated array: this runs for every
         team at every step, so it avoids temporaries and concatenations, and the
@@ -220,9 +234,13 @@ class FeatureEncoder:
         gives the same values from plain Python floats: at that size numpy's
         per-call cost is most of the time.
         """
-        if len(view.controlled) == 1:
-            return self._encode_one(view)
-        return self._encode_many(view)
+        if (memory is not None) != self.layout.memory:
+            raise ValueError("this feature layout has an episode_memory group: give the team's memory_values"
+                             if self.layout.memory else "this feature layout has no episode_memory group")
+        features, mask = self._encode_one(view) if len(view.controlled) == 1 else self._encode_many(view)
+        if memory is not None:
+            features[:, self._slices["episode_memory"]] = memory
+        return features, mask
 
     def _encode_many(self, view: TeamView) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`encode` for any number of agents, vectorised over them."""
@@ -349,6 +367,8 @@ class FeatureEncoder:
         ]
         if self.layout.n_own - 1 >= 2:
             values.append(self.spacing(view))
+        if self.layout.memory:
+            values += [0.0] * len(MEMORY)  # filled by encode()
         return np.array([values], dtype=np.float32), np.array([mask], dtype=np.int8)
 
     def state(self, view: TeamView) -> np.ndarray:

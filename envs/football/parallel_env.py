@@ -42,11 +42,11 @@ from pettingzoo import ParallelEnv
 from envs.football.engine import ACTION_NAMES, BUILTIN_AI_ACTION, N_ACTIONS, Engine
 from envs.football.events import EventDetector
 from envs.football.features import FeatureEncoder, FeatureLayout
-from envs.football.metrics import TeamStats
+from envs.football.metrics import TeamStats, memory_values
 from envs.football.render import FootballFrame, FootballRenderer, PitchLayout, caption_text
 from envs.football.rewards import RewardModel
 from envs.football.scenarios import FootballScenario, episode_plan, random_layout
-from envs.football.team_view import team_view
+from envs.football.team_view import OWNER_OWN, team_view
 from envs.styles import StyleGenerator, get_spec
 
 OPPONENTS = ("agents", "builtin_ai")
@@ -135,7 +135,8 @@ class FootballStyleEnv(ParallelEnv):
         self._agent_team = {agent: self.teams.index(agent.rsplit("_player_", 1)[0]) for agent in self.possible_agents}
         self._team_slice = [slice(t * n, (t + 1) * n) for t in range(len(self.teams))]
 
-        self.layout = FeatureLayout(n_own=scenario.players_per_team, n_opp=scenario.players_per_team)
+        self.layout = FeatureLayout(n_own=scenario.players_per_team, n_opp=scenario.players_per_team,
+                                    memory=scenario.memory_features)
         self._encoder = FeatureEncoder(self.layout, scenario.game_duration)
         self._events = EventDetector(self._encoder.spacing)
         self.rewards = RewardModel(scenario.reward_terms, self.spec)
@@ -152,6 +153,7 @@ class FootballStyleEnv(ParallelEnv):
         self._team_side = [0, 1]
         self._masks = np.ones((len(self.possible_agents), N_ACTIONS), dtype=np.int8)
         self._stats: list[TeamStats] = [TeamStats(), TeamStats()]
+        self._on_ball = [0, 0]  # per team: steps one of its agents has had the ball without a break
         self._ai_actions = [np.full(n, BUILTIN_AI_ACTION, dtype=np.int64),
                             np.full(n_right, BUILTIN_AI_ACTION, dtype=np.int64)]
 
@@ -256,6 +258,8 @@ class FootballStyleEnv(ParallelEnv):
         self._stats = [TeamStats(), TeamStats()]
         self._events.reset()
         views = [team_view(raw, 0), team_view(raw, 1)]
+        self._on_ball = [0, 0]
+        self._count_on_ball(views)
         self._events.step(views, match_over=False)
         self._views = views
         if self.render_mode is not None:
@@ -292,6 +296,7 @@ class FootballStyleEnv(ParallelEnv):
         team_events = [side_events[self._team_side[0]], side_events[self._team_side[1]]]
         for stats, events in zip(self._stats, team_events):
             stats.update(events)
+        self._count_on_ball(views)
 
         # The final observation of a send-off is the last one the agents had.
         observations = self._observe(views) if not sent_off else self._observations
@@ -352,10 +357,17 @@ class FootballStyleEnv(ParallelEnv):
             chosen[index] = value
         return chosen, replaced
 
+    def _count_on_ball(self, views) -> None:
+        for team_index in range(len(self.teams)):
+            view = views[self._team_side[team_index]]
+            has_it = view.owner == OWNER_OWN and view.owner_player in view.controlled.tolist()
+            self._on_ball[team_index] = self._on_ball[team_index] + 1 if has_it else 0
+
     def _observe(self, views) -> dict[str, dict[str, np.ndarray]]:
         self._observations = observations = {}
         for team_index in range(len(self.teams)):
-            features, masks = self._encoder.encode(views[self._team_side[team_index]])
+            memory = memory_values(self._stats[team_index], self._on_ball[team_index]) if self.layout.memory else None
+            features, masks = self._encoder.encode(views[self._team_side[team_index]], memory)
             rows = self._team_slice[team_index]
             self._masks[rows] = masks
             styles = self._styles[rows]

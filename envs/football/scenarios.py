@@ -9,6 +9,10 @@
   :mod:`envs.football.rewards_v2` (a shot from the penalty area costs no style term).
 * ``grf_single_player_v3``: v2 with the reward terms of :mod:`envs.football.rewards_v3`
   (the approach to the asked shot zone shaped ten times as strongly).
+* ``grf_single_player_v4`` / ``grf_two_player_v3`` / ``grf_5v5_v2``: the v1 envs
+  whose features end with the team's episode so far (``episode_memory``,
+  :func:`envs.football.features.memory_values`): the mean position, the
+  hold and move-kind shares the criteria judge, and the steps on the ball.
 * ``grf_single_player_v0`` / ``grf_two_player_v0`` (A.1): one or two of our
   outfield players against as many opponents and two goalkeepers, at most 400
   steps, ending at the first goal. Each episode draws a layout from its seed:
@@ -70,6 +74,7 @@ class FootballScenario:
     both_teams_can_be_agents: bool
     random_sides: bool
     roles: tuple[int, ...] = field(default=(CF,))  # outfield roles of a team, in slot order
+    memory_features: bool = False  # the features end with the team's episode so far (features.memory_values)
 
     @property
     def players_per_team(self) -> int:
@@ -103,6 +108,12 @@ SINGLE_PLAYER_V3 = dataclasses.replace(SINGLE_PLAYER, name="grf_single_player_v3
 TWO_PLAYER_V2 = dataclasses.replace(TWO_PLAYER, name="grf_two_player_v2", level="lcmsp_two_player_v2",
                                     reward_terms=TERMS_TWO_PLAYER_V2)
 FIVE_V_FIVE_V1 = dataclasses.replace(FIVE_V_FIVE, name="grf_5v5_v1", level="lcmsp_5v5_v1", reward_terms=TERMS_5V5_V1)
+# The v1 envs with the episode memory in the features (the rewards and the simulation are v1's).
+SINGLE_PLAYER_V4 = dataclasses.replace(SINGLE_PLAYER_V1, name="grf_single_player_v4", level="lcmsp_single_player_v4",
+                                       memory_features=True)
+TWO_PLAYER_V3 = dataclasses.replace(TWO_PLAYER_V1, name="grf_two_player_v3", level="lcmsp_two_player_v3",
+                                    memory_features=True)
+FIVE_V_FIVE_V2 = dataclasses.replace(FIVE_V_FIVE_V1, name="grf_5v5_v2", level="lcmsp_5v5_v2", memory_features=True)
 
 # The kick-off formation of the 5v5 scenario, own frame: (x, y) of RM, CF, LB, CB.
 KICK_OFF_TEAM = ((0.0, 0.02), (0.0, -0.02), (-0.1, -0.1), (-0.1, 0.1))
