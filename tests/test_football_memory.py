@@ -30,7 +30,12 @@ def test_the_features_are_v1s_then_the_teams_episode_so_far(new, old, scenario, 
     obs_old, _ = without.reset(seed=4)
     teacher = load_teacher(scenario, {})  # it keeps the ball for spells, as the memory is for
     teacher.reset()
-    on_ball = longest = 0
+
+    def counted(on_ball):  # the spell on the ball, from the view after the step (or the reset)
+        view = with_memory.team_view("team_0")
+        return on_ball + 1 if view.owner == OWNER_OWN and view.owner_player in view.controlled.tolist() else 0
+
+    on_ball = longest = counted(0)
     for _ in range(120):
         for agent in obs:
             features = obs[agent]["observation"]
@@ -41,8 +46,7 @@ def test_the_features_are_v1s_then_the_teams_episode_so_far(new, old, scenario, 
         actions = dict(zip(with_memory.agents, np.atleast_1d(teacher.act(with_memory)).tolist()))
         obs, _, terminations, _, _ = with_memory.step(actions)
         obs_old, *_ = without.step(actions)
-        view = with_memory.team_view("team_0")
-        on_ball = on_ball + 1 if view.owner == OWNER_OWN and view.owner_player in view.controlled.tolist() else 0
+        on_ball = counted(on_ball)
         longest = max(longest, on_ball)
         if any(terminations.values()):
             break

@@ -225,7 +225,8 @@ class FeatureEncoder:
     def encode(self, view: TeamView, memory: list[float] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Features (k, dim) float32 and action masks (k, 19) int8 for the team's k agents.
 
-        ``memory``: the team's :func:`envs.football.metrics.memory_values`, which a layout with ``memory`` needs (and no other takes).
+        ``memory``: the team's :func:`envs.football.metrics.memory_values`, which a layout with ``memory``
+        needs (and no other takes).
 
         Written group by group into one preallocated array: this runs for every
         team at every step, so it avoids temporaries and concatenations, and the
