@@ -4,7 +4,8 @@ A training checkpoint (``checkpoint.pt``) holds everything a resumed run
 needs: the config, network and optimizer states, the RNG states, the opponent
 pool and the counters. ``policy.pt`` holds only what acting needs (network
 weights and dimensions, scenario, style-spec version, and how the policy is
-played: ``acting``, :data:`ACTING`): it is the file to ship.
+played: ``acting``, :data:`ACTING`, and the sampling ``temperature``): it is the file
+to ship.
 Both are written to a temporary file in the same folder and renamed over the
 old one, so a crash mid-write leaves the previous file intact. Training keeps
 the checkpoint before the newest as ``checkpoint.prev.pt``; a resume whose
@@ -15,6 +16,7 @@ it (:func:`load_resume_checkpoint`). A file that cannot be read is a
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 import warnings
@@ -224,12 +226,30 @@ def check_acting(acting: str, source: str | Path = "the policy") -> str:
     return acting
 
 
-def set_acting(path: str | Path, acting: str) -> Path:
-    """Rewrite the policy file at ``path`` (or a run folder's) to act ``acting`` by default; weights unchanged."""
+def check_temperature(temperature: Any, source: str | Path = "the policy") -> float:
+    """``temperature`` as a float if it is a positive finite number, else a :class:`CheckpointError` naming
+    ``source``."""
+    try:
+        value = float(temperature)
+    except (TypeError, ValueError):
+        value = math.nan
+    if not (math.isfinite(value) and value > 0.0):
+        raise CheckpointError(f"{source}: the sampling temperature must be a positive number (1 samples the policy "
+                              f"as trained), got {temperature!r}")
+    return value
+
+
+def set_acting(path: str | Path, acting: str | None = None, temperature: float | None = None) -> Path:
+    """Rewrite the policy file at ``path`` (or a run folder's) to act ``acting`` by default and to sample at
+    ``temperature`` (None: unchanged); weights unchanged."""
     path = policy_file(path)
-    check_acting(acting, path)
+    meta = {}
+    if acting is not None:
+        meta["acting"] = check_acting(acting, path)
+    if temperature is not None:
+        meta["temperature"] = check_temperature(temperature, path)
     data = load_file(path)
-    data["meta"] = {**data["meta"], "acting": acting}
+    data["meta"] = {**data["meta"], **meta}
     atomic_save(data, path)
     return path
 
@@ -238,15 +258,17 @@ class InferencePolicy:
     """A trained network acting for the agents of one env (see ``marl.policy.Policy``).
 
     ``acting`` is how it acts when :meth:`act` is not told (``deterministic=None``): the policy file's own
-    setting (:data:`ACTING`)."""
+    setting (:data:`ACTING`). ``temperature`` divides the logits whenever it samples (the file's ``temperature``,
+    1 when it has none)."""
 
     def __init__(self, net: StyleActorCritic, scenario: str, seed: int | None = None, env_version: int = 0,
-                 acting: str = "sample") -> None:
+                 acting: str = "sample", temperature: float = 1.0) -> None:
         self.net = net.eval()
         self.scenario = scenario
         self.env_version = int(env_version)
         """The version of the scenario's env the policy was trained on (its observations)."""
         self.acting = check_acting(acting)
+        self.temperature = check_temperature(temperature)
         self._style_dim = net.style_dim
         self._generator = torch.Generator().manual_seed(0 if seed is None else seed)
 
@@ -261,7 +283,7 @@ class InferencePolicy:
             state = torch.zeros((len(agents), self.net.state_encoder[0].in_features - self.net.n_ids))
         actions, _, _ = self.net.act(torch.as_tensor(obs), torch.as_tensor(style), torch.as_tensor(mask),
                                      torch.as_tensor(ids), state, generator=self._generator,
-                                     deterministic=deterministic)
+                                     deterministic=deterministic, temperature=self.temperature)
         return dict(zip(agents, actions.tolist()))
 
 
@@ -277,4 +299,5 @@ def load_inference_policy(path: str | Path, scenario: str | None = None) -> Infe
     net = build_network(meta)
     net.load_state_dict(data["weights"] if "weights" in data else data["network"])
     return InferencePolicy(net, meta["scenario"], env_version=int(meta.get("env_version", 0)),
-                           acting=check_acting(meta.get("acting", "sample"), path))
+                           acting=check_acting(meta.get("acting", "sample"), path),
+                           temperature=check_temperature(meta.get("temperature", 1.0), path))

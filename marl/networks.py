@@ -113,13 +113,16 @@ class StyleActorCritic(nn.Module):
 
     @torch.no_grad()
     def act(self, obs, style, mask, agent_ids, state=None, generator: torch.Generator | None = None,
-            deterministic: bool = False) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Sampled (or greedy) actions, their log-probabilities and the values (B, n_values), for one batch of agents."""
+            deterministic: bool = False, temperature: float = 1.0) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Sampled (or greedy) actions, their log-probabilities and the values (B, n_values), for one batch of agents.
+
+        ``temperature`` divides the logits before sampling (below 1 the likely actions are drawn more often); the
+        log-probabilities are the policy's own."""
         logits, values = self.forward(obs, style, mask, agent_ids, state)
         if deterministic:
             actions = logits.argmax(-1)
         else:
-            probs = torch.softmax(logits, -1)
+            probs = torch.softmax(logits if temperature == 1.0 else logits / temperature, -1)
             actions = torch.multinomial(probs, 1, generator=generator).squeeze(-1)
         log_probs = torch.log_softmax(logits, -1).gather(-1, actions[:, None]).squeeze(-1)
         return actions, log_probs, values

@@ -101,12 +101,17 @@ def load_policy(source: str, scenario: str, seed: int | None = None, torch_threa
 
 def acting_of(source: str, deterministic: bool | None = None) -> str:
     """How the policy ``source`` (as :func:`load_policy` takes it) acts when played with ``deterministic``:
-    ``greedy`` or ``sample`` (``None``: the policy file's own setting, ``marl.checkpoint.ACTING``), ``scripted``
-    for the teacher. For report headers."""
+    ``greedy`` or ``sample`` (``None``: the policy file's own setting, ``marl.checkpoint.ACTING``), ``sample at
+    temperature T`` for a file that samples at another temperature than 1, ``scripted`` for the teacher. For
+    report headers."""
     if source == "teacher":
         return "scripted"
-    if deterministic is not None or source == "random":
+    if source == "random":
         return "greedy" if deterministic else "sample"
-    from marl.checkpoint import check_acting, load_file
+    from marl.checkpoint import check_acting, check_temperature, load_file
 
-    return check_acting(load_file(source)["meta"].get("acting", "sample"), source)
+    meta = load_file(source)["meta"]
+    acting = check_acting(meta.get("acting", "sample"), source) if deterministic is None else (
+        "greedy" if deterministic else "sample")
+    temperature = check_temperature(meta.get("temperature", 1.0), source)
+    return f"sample at temperature {temperature:g}" if acting == "sample" and temperature != 1.0 else acting

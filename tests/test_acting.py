@@ -96,3 +96,23 @@ def test_the_report_header_says_how_the_episodes_acted(policy_file):
     assert acting(str(policy_file), False) == "sample" and acting(str(policy_file), True) == "greedy"
     assert acting("teacher") == "scripted" and acting("random") == "sample"
     assert acting(str(policy_file), episodes=0) is None  # a translation-only study plays nothing
+
+
+def test_a_temperature_below_1_samples_the_likely_actions_more_and_is_refused_unless_positive(policy_file, capsys):
+    assert len(set(_actions(load_inference_policy(policy_file)))) > 1
+    assert main(["policy", str(policy_file), "--temperature", "0.01"]) == 0  # logits / 0.01: action 2 by 30
+    assert "now acts sample by default, sampling at temperature 0.01" in capsys.readouterr().out
+    policy = load_inference_policy(policy_file)
+    assert policy.temperature == 0.01 and policy.acting == "sample"
+    assert set(_actions(policy)) == {2}
+    assert acting_of(str(policy_file)) == "sample at temperature 0.01"
+    assert acting_of(str(policy_file), True) == "greedy"
+
+    main(["policy", str(policy_file), "--acting", "greedy"])  # the temperature stays for when it is sampled
+    assert acting_of(str(policy_file)) == "greedy" and acting_of(str(policy_file), False) == "sample at temperature 0.01"
+    assert set(_actions(load_inference_policy(policy_file), deterministic=False)) == {2}
+
+    for bad in ("0", "-1", "nan", "inf"):
+        assert main(["policy", str(policy_file), "--temperature", bad]) == 2
+        assert "the sampling temperature must be a positive number" in capsys.readouterr().err
+    assert load_inference_policy(policy_file).temperature == 0.01  # a refused value leaves the file as it was

@@ -3,14 +3,15 @@
 ``lcmsp policy checkpoints/grf-5v5`` prints what the file says about itself;
 ``--acting greedy`` rewrites it so that every command that plays it (`lcmsp evaluate`,
 `lcmsp match`, `lcmsp serve`, the benchmarks) takes its most likely actions unless told
-``--sample``; the weights are unchanged and the file is replaced atomically.
+``--sample``; ``--temperature 0.5`` makes its sampling draw the likely actions more often
+(the logits divided by 0.5). The weights are unchanged and the file is replaced atomically.
 """
 
 from __future__ import annotations
 
 import argparse
 
-HELP = "show what a policy file holds, or set how it acts by default (--acting greedy|sample)"
+HELP = "show what a policy file holds, or set how it acts by default (--acting greedy|sample, --temperature T)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -18,6 +19,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--acting", choices=("sample", "greedy"), default=None,
                         help="rewrite the file to act so by default: sample (what PPO trains) or greedy (the most "
                              "likely action; copies of a scripted teacher play well only so)")
+    parser.add_argument("--temperature", type=float, default=None,
+                        help="rewrite the file to sample at this temperature, a positive number: the logits are "
+                             "divided by it (1: as trained; below 1 nearer greedy)")
     parser.add_argument("--json", action="store_true", help="print as JSON")
 
 
@@ -26,6 +30,7 @@ def describe(data: dict) -> dict:
     meta = data["meta"]
     facts = {"scenario": meta["scenario"], "env_version": int(meta.get("env_version", 0)),
              "spec_version": meta["spec_version"], "acting": meta.get("acting", "sample"),
+             "temperature": float(meta.get("temperature", 1.0)),
              "critic": "per term: " + ", ".join(meta["value_terms"]) if meta.get("value_terms") else "scalar"}
     if "update" in data:  # written by lcmsp train
         facts["update"] = int(data["update"])
@@ -41,9 +46,11 @@ def run(args: argparse.Namespace) -> int:
 
     from marl.checkpoint import load_file, set_acting
 
-    if args.acting is not None:
-        written = set_acting(args.path, args.acting)
-        print(f"{written} now acts {args.acting} by default", flush=True)
+    if args.acting is not None or args.temperature is not None:
+        written = set_acting(args.path, args.acting, args.temperature)
+        facts = describe(load_file(written))
+        print(f"{written} now acts {facts['acting']} by default, sampling at temperature {facts['temperature']:g}",
+              flush=True)
     facts = describe(load_file(args.path))
     if args.json:
         print(json.dumps(facts, indent=2))
