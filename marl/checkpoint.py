@@ -83,9 +83,9 @@ def build_network(meta: Mapping[str, Any]) -> StyleActorCritic:
                             NetworkConfig(**meta["network"]), None if terms is None else tuple(terms))
 
 
-# The tensors of a per-term critic that hold one entry per reward term (rows; value_moments: columns).
 _FIRST_LAYER = "obs_encoder.0.weight"
 """The actor's first layer, whose inputs are the observation and then the agent's id."""
+# The tensors of a per-term critic that hold one entry per reward term (rows; value_moments: columns).
 _PER_TERM = ("value_head.{last}.weight", "value_head.{last}.bias", "value_loc", "value_scale", "value_moments")
 
 

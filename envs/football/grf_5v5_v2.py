@@ -1,4 +1,5 @@
-"""GRF 5v5 v2: grf_5v5_v1 with the episode memory in its features (envs.football.features.memory_values)."""
+"""GRF 5v5 v2: grf_5v5_v1 with the episode memory in its features
+(envs.football.metrics.memory_values)."""
 
 from envs.football._module import module_functions
 from envs.football.scenarios import FIVE_V_FIVE_V2 as SCENARIO

@@ -1,4 +1,5 @@
-"""GRF single-player v4: grf_single_player_v1 with the episode memory in its features (envs.football.features.memory_values)."""
+"""GRF single-player v4: grf_single_player_v1 with the episode memory in its features
+(envs.football.metrics.memory_values)."""
 
 from envs.football._module import module_functions
 from envs.football.scenarios import SINGLE_PLAYER_V4 as SCENARIO

@@ -1,4 +1,5 @@
-"""GRF two-player v3: grf_two_player_v1 with the episode memory in its features (envs.football.features.memory_values)."""
+"""GRF two-player v3: grf_two_player_v1 with the episode memory in its features
+(envs.football.metrics.memory_values)."""
 
 from envs.football._module import module_functions
 from envs.football.scenarios import TWO_PLAYER_V3 as SCENARIO

@@ -121,10 +121,10 @@ class TeamStats:
 
 
 def memory_values(stats: TeamStats, on_ball: int) -> list[float]:
-    """The features' ``episode_memory`` group (in the order of ``features.MEMORY``): the team's episode so far, its
-    outfield's mean position (scaled as positions), the share of the steps it
-    held the ball, the share of its carriers' moves of each kind (run, dribble, sprint), and how many steps one
-    of its agents has now had the ball without a break, on two scales (up to 200 and up to 20 steps)."""
+    """The features' ``episode_memory`` group (in the order of ``features.MEMORY``), the team's episode so far:
+    its outfield's mean position (scaled as positions), the share of the steps it held the ball, the share of its
+    carriers' moves of each kind (run, dribble, sprint), and how many steps one of its agents has now had the
+    ball without a break, on two scales (up to 200 and up to 20 steps)."""
     return [stats.mean_x * float(POS_SCALE[0]), stats.mean_y * float(POS_SCALE[1]), stats.hold_ratio,
             *(stats.move_ratio(kind) for kind in MOVE_KINDS),
             min(on_ball, ON_BALL_STEPS) / ON_BALL_STEPS, min(on_ball, ON_BALL_FINE_STEPS) / ON_BALL_FINE_STEPS]

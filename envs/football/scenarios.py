@@ -11,7 +11,7 @@
   (the approach to the asked shot zone shaped ten times as strongly).
 * ``grf_single_player_v4`` / ``grf_two_player_v3`` / ``grf_5v5_v2``: the v1 envs
   whose features end with the team's episode so far (``episode_memory``,
-  :func:`envs.football.features.memory_values`): the mean position, the
+  :func:`envs.football.metrics.memory_values`): the mean position, the
   hold and move-kind shares the criteria judge, and the steps on the ball.
 * ``grf_single_player_v0`` / ``grf_two_player_v0`` (A.1): one or two of our
   outfield players against as many opponents and two goalkeepers, at most 400
@@ -74,7 +74,7 @@ class FootballScenario:
     both_teams_can_be_agents: bool
     random_sides: bool
     roles: tuple[int, ...] = field(default=(CF,))  # outfield roles of a team, in slot order
-    memory_features: bool = False  # the features end with the team's episode so far (features.memory_values)
+    memory_features: bool = False  # the features end with the team's episode so far (metrics.memory_values)
 
     @property
     def players_per_team(self) -> int:
