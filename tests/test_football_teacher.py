@@ -324,7 +324,7 @@ def test_a_pass_the_engine_does_not_play_is_given_up_and_the_carrier_attacks_aga
         left=[(-1.0, 0.0), (-0.1, 0.0), (-0.3, 0.0), (-0.8, 0.3), (-0.8, -0.3)],
         right=[(1.0, 0.0), (0.6, 0.3), (0.6, -0.3), (0.7, 0.35), (0.7, -0.35)],
         ball=(-0.1, 0.0, 0.1), owned_team=0, owned_player=1, left_sticky=[facing_mate] + [[0] * 10] * 3)
-    pitch = _Squad(raw, {"pass": 1.0, "hold_ball": 0.0, "goal": 1.0})
+    pitch = _Squad(raw, {"pass": 1.0, "hold_ball": 0.25, "goal": 1.0})  # 6 x 0.875 (hold_pass)
     settings = SquadSettings()
     team = SquadStylePlayer(settings)
     carrier = [ACTION_NAMES[team.act(pitch)[0]] for _ in range(6 + settings.pass_timeout + 6)]
@@ -367,22 +367,33 @@ def test_at_hold_ball_1_the_squad_carrier_steers_around_an_opponent_it_runs_at_b
 
 
 def test_attacking_in_the_opponents_half_the_squad_carrier_passes_forward_only_unless_pressed():
-    """With Pass 1 the carrier looks for a pass after 6 steps. From our own half it passes back to the one
-    teammate in range (its 6th action turns to it); from the opponents' half, the same teammate 0.2 behind it,
-    it carries on toward the box instead, unless an opponent presses it."""
+    """With Pass 1 and Hold Ball 0.25 (6 x 0.875 steps) the carrier looks for a pass on its 6th step. From our own
+    half it passes back to the one teammate in range (its 6th action turns to it); from the opponents' half, the
+    same teammate 0.2 behind it, it carries on toward the box instead, unless an opponent presses it."""
+    assert _squad_actions(-0.1, 1.0, 0.25, 6)[-1] == "left"  # turning to the teammate behind, to pass
+    assert _squad_actions(0.1, 1.0, 0.25, 6)[-1] == "right"
+    assert _squad_actions(0.1, 1.0, 0.25, 6, opponent=(0.14, 0.0))[-1] == "left"
+
+
+def _squad_actions(carrier_x: float, passing: float, hold: float, steps: int, opponent=(0.6, 0.3)) -> list[str]:
+    """The squad carrier's first ``steps`` actions at (carrier_x, 0), one teammate 0.2 behind it in range."""
     from envs.football.teacher import SquadStylePlayer
 
-    def sixth(carrier_x: float, opponent=(0.6, 0.3)) -> str:
-        raw = raw_observation(
-            left=[(-1.0, 0.0), (carrier_x, 0.0), (carrier_x - 0.2, 0.0), (-0.8, 0.3), (-0.8, -0.3)],
-            right=[(1.0, 0.0), opponent, (0.6, -0.3), (0.7, 0.35), (0.7, -0.35)],
-            ball=(carrier_x, 0.0, 0.1), owned_team=0, owned_player=1)
-        team, pitch = SquadStylePlayer(), _Squad(raw, {"pass": 1.0, "hold_ball": 0.0, "goal": 1.0})
-        return [ACTION_NAMES[team.act(pitch)[0]] for _ in range(6)][-1]
+    raw = raw_observation(
+        left=[(-1.0, 0.0), (carrier_x, 0.0), (carrier_x - 0.2, 0.0), (-0.8, 0.3), (-0.8, -0.3)],
+        right=[(1.0, 0.0), opponent, (0.6, -0.3), (0.7, 0.35), (0.7, -0.35)],
+        ball=(carrier_x, 0.0, 0.1), owned_team=0, owned_player=1)
+    team, pitch = SquadStylePlayer(), _Squad(raw, {"pass": passing, "hold_ball": hold, "goal": 1.0})
+    return [ACTION_NAMES[team.act(pitch)[0]] for _ in range(steps)]
 
-    assert sixth(-0.1) == "left"  # turning to the teammate behind, to pass
-    assert sixth(0.1) == "right"
-    assert sixth(0.1, opponent=(0.14, 0.0)) == "left"
+
+@pytest.mark.parametrize("hold, due", [(0.0, 2), (0.25, 6), (0.5, 9), (1.0, 12)])
+def test_hold_ball_sets_how_long_the_squad_carrier_keeps_the_ball_before_it_passes(hold, due):
+    """At Pass 1 (6 steps) times ``hold_pass``, 0.25 / 1.5 / 2 at Hold Ball 0 / 0.5 / 1 and in proportion between:
+    the carrier turns to its teammate on its 2nd, 9th and 12th step (the 6th at Hold Ball 0.25: 6 x 0.875)."""
+    actions = _squad_actions(-0.1, 1.0, hold, 14)
+    assert actions.index("left") == due - 1
+    assert actions[:due - 1] == ["right"] * (due - 1)
 
 
 def test_with_no_shot_type_asked_the_squad_shoots_from_outside_the_box_and_with_one_from_its_zone():

@@ -605,7 +605,10 @@ class SquadSettings:
     depth: tuple[float, float] = (0.0, 0.25)
     """...and how far ahead of and behind the line the front and back players stand."""
     pass_every: tuple[float, float] = (70.0, 6.0)
-    """Steps on the ball before the carrier looks for a pass, at Pass 0 and 1 (Hold Ball 1 doubles them)..."""
+    """Steps on the ball before the carrier looks for a pass, at Pass 0 and 1, times ``hold_pass``..."""
+    hold_pass: tuple[float, float, float] = (0.25, 1.5, 2.0)
+    """...a factor that Hold Ball moves through these values at 0, 0.5 and 1 (at 0 the ball is moved on four times
+    as soon as at 1: with a factor of 1 at Hold Ball 0 the team held the ball about as long as at 0.5)."""
     pressed_pass: float = 0.05
     """...and, at any Pass above 0, as soon as an opponent is nearer than this."""
     pass_range: tuple[float, float] = (0.08, 0.45)
@@ -764,7 +767,10 @@ class SquadStylePlayer:
         if self._receiver is not None:
             return self._pass_direction or IDLE
         passing = style.get("pass", 0.5)
-        every = _lerp(*s.pass_every, passing) * (1.0 + style.get("hold_ball", 0.5))
+        hold = style.get("hold_ball", 0.5)
+        low, middle, high = s.hold_pass
+        factor = _lerp(low, middle, 2.0 * hold) if hold <= 0.5 else _lerp(middle, high, 2.0 * hold - 1.0)
+        every = _lerp(*s.pass_every, passing) * factor
         pressed = StylePlayer._nearest_opponent(view, x, y) < s.pressed_pass
         zones = [z for z in ("shot_goal_area", "shot_penalty_area") if style.get(z, 0.0) >= 0.5]
         attacks = bool(zones) or style.get("goal", 0.5) >= s.shoot_from_goal
