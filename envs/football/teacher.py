@@ -607,8 +607,8 @@ class SquadSettings:
     pass_every: tuple[float, float] = (70.0, 6.0)
     """Steps on the ball before the carrier looks for a pass, at Pass 0 and 1, times ``hold_pass``..."""
     hold_pass: tuple[float, float, float] = (0.25, 1.5, 2.0)
-    """...a factor that Hold Ball moves through these values at 0, 0.5 and 1 (at 0 the ball is moved on four times
-    as soon as at 1: with a factor of 1 at Hold Ball 0 the team held the ball about as long as at 0.5)."""
+    """...a factor that Hold Ball moves through these values at 0, 0.5 and 1 (at 0 the ball is moved on six times as
+    soon as at 0.5: with a factor of 1 there the team held the ball on 0.48 of the steps against 0.42 at 0.5)."""
     pressed_pass: float = 0.05
     """...and, at any Pass above 0, as soon as an opponent is nearer than this."""
     pass_range: tuple[float, float] = (0.08, 0.45)
