@@ -358,6 +358,9 @@ class FootballStyleEnv(ParallelEnv):
         return chosen, replaced
 
     def _count_on_ball(self, views) -> None:
+        """The spells on the ball that the episode memory holds (nothing to count in an env without it)."""
+        if not self.layout.memory:
+            return
         for team_index in range(len(self.teams)):
             view = views[self._team_side[team_index]]
             has_it = view.owner == OWNER_OWN and view.owner_player in view.controlled.tolist()

@@ -767,9 +767,7 @@ class SquadStylePlayer:
         if self._receiver is not None:
             return self._pass_direction or IDLE
         passing = style.get("pass", 0.5)
-        hold = style.get("hold_ball", 0.5)
-        low, middle, high = s.hold_pass
-        factor = _lerp(low, middle, 2.0 * hold) if hold <= 0.5 else _lerp(middle, high, 2.0 * hold - 1.0)
+        factor = float(np.interp(style.get("hold_ball", 0.5), (0.0, 0.5, 1.0), s.hold_pass))
         every = _lerp(*s.pass_every, passing) * factor
         pressed = StylePlayer._nearest_opponent(view, x, y) < s.pressed_pass
         zones = [z for z in ("shot_goal_area", "shot_penalty_area") if style.get(z, 0.0) >= 0.5]
