@@ -23,6 +23,7 @@ _GYMNASIUM_IDS: dict[str, dict] = {
     "lcmsp/GRF5v5-v0": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_5v5_v0"}},
     "lcmsp/GRF5v5-v1": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_5v5_v1"}},
     "lcmsp/GRF5v5-v2": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_5v5_v2"}},
+    "lcmsp/GRF5v5-v3": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_5v5_v3"}},
 }
 
 

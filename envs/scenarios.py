@@ -460,7 +460,7 @@ TWO_PLAYER_SCENARIO = register_scenario(Scenario(
 # Table 12 / Figure 13, with its directions; lose_goal weights the penalty for a goal conceded, so it lowers
 # goals conceded. 5v5 has no criteria, so any difference in the paper's direction counts (needed 0).
 FIVE_V_FIVE_SCENARIO = register_scenario(Scenario(
-    name="grf-5v5", spec=GRF_5V5, versions=(0, 1, 2), env_factory=football_env_factory("envs.football.grf_5v5_v{}"),
+    name="grf-5v5", spec=GRF_5V5, versions=(0, 1, 2, 3), env_factory=football_env_factory("envs.football.grf_5v5_v{}"),
     learner_team="team_0", n_actions=19,
     indicators={
         "win": Indicator("win", "win rate"),

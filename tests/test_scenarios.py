@@ -33,8 +33,8 @@ def test_the_four_paper_scenarios_are_registered_with_their_specs_and_teams() ->
         assert set(scenario.indicators) == set(scenario.spec.names)
     with pytest.raises(ValueError, match="unknown scenario 'grf-7v7'; choose one of highway, grf-single-player"):
         get_scenario("grf-7v7")
-    with pytest.raises(ValueError, match="grf-5v5 has no env version 3; it has v0, v1, v2"):
-        get_scenario("grf-5v5").make_env(3)
+    with pytest.raises(ValueError, match="grf-5v5 has no env version 4; it has v0, v1, v2, v3"):
+        get_scenario("grf-5v5").make_env(4)
 
 
 def test_a_scenario_pickles_as_the_registered_object() -> None:

@@ -21,6 +21,15 @@ Episode memory (the ``episode_memory`` group, last, in the envs built with
 ``FootballScenario.memory_features``): what the team has done so far this
 episode, the quantities the style criteria judge at its end and the scripted
 teachers pace themselves by (:func:`envs.football.metrics.memory_values`).
+
+Pass lanes (the ``pass_lanes`` group, after the memory, in the envs built with
+``FootballScenario.pass_lane_features``): for each teammate, in the teammate
+slots' order, how clear the line from the agent to it is (the nearest
+opponent's distance from the segment, counting only opponents level with it,
+capped at ``LANE_GAP_CAP`` and scaled to [0, 1]) and whether it is *open*:
+``PASS_RANGE`` away and no opponent within ``LANE_CLEARANCE`` of the line, the
+margins by which the 5v5 teacher picks whom to pass to
+(:class:`envs.football.teacher.SquadSettings`).
 """
 
 from __future__ import annotations
@@ -54,6 +63,13 @@ MEMORY = ("mean_x", "mean_y", "hold_share", "run_share", "dribble_share", "sprin
           "on_ball_fine")
 """The ``episode_memory`` values, in order (:func:`envs.football.metrics.memory_values`)."""
 ON_BALL_STEPS, ON_BALL_FINE_STEPS = 200.0, 20.0
+PASS_RANGE = (0.08, 0.45)
+"""A teammate is open at this distance from the agent (pitch units)..."""
+LANE_CLEARANCE = 0.04
+"""...with no opponent nearer than this to the line between them."""
+LANE_GAP_CAP = 0.2
+"""The lane's gap is given up to this distance (then divided by it)."""
+PASS_LANE_VALUES = 2  # per teammate: the lane's gap, open
 
 
 @dataclass(frozen=True)
@@ -62,7 +78,8 @@ class FeatureLayout:
 
     n_own: int  # players per team, goalkeeper included
     n_opp: int
-    memory: bool = False  # the episode_memory group, last
+    memory: bool = False  # the episode_memory group
+    pass_lanes: bool = False  # the pass_lanes group, last
 
     @property
     def groups(self) -> tuple[tuple[str, int], ...]:
@@ -83,6 +100,7 @@ class FeatureLayout:
             ("active_area", 6),
             ("team_spacing", 1 if self.n_own - 1 >= 2 else 0),
             ("episode_memory", len(MEMORY) if self.memory else 0),
+            ("pass_lanes", PASS_LANE_VALUES * (self.n_own - 1) if self.pass_lanes else 0),
         )
 
     @property
@@ -241,7 +259,33 @@ class FeatureEncoder:
         features, mask = self._encode_one(view) if len(view.controlled) == 1 else self._encode_many(view)
         if memory is not None:
             features[:, self._slices["episode_memory"]] = memory
+        if self.layout.pass_lanes:
+            features[:, self._slices["pass_lanes"]] = self.pass_lanes(view)
         return features, mask
+
+    def pass_lanes(self, view: TeamView) -> np.ndarray:
+        """(k, 2 (n - 1)) for the team's k agents: per teammate (slot order), the lane's scaled gap, then open.
+
+        The gap is the nearest opponent's distance from the segment agent-teammate among those whose foot of
+        the perpendicular falls strictly inside it (so one behind the agent or past the teammate does not
+        close the lane), ``LANE_GAP_CAP`` when there is none."""
+        c = view.controlled
+        me = view.own_pos[c].astype(np.float64)  # (k, 2)
+        mates = view.own_pos[self._others[c]].astype(np.float64)  # (k, n-1, 2)
+        lane = mates - me[:, None, :]
+        length2 = (lane ** 2).sum(-1)
+        safe = np.where(length2 > 0.0, length2, 1.0)
+        to_opp = view.opp_pos[None, None, :, :] - me[:, None, None, :]  # (k, 1, m, 2)
+        t = (to_opp * lane[:, :, None, :]).sum(-1) / safe[:, :, None]  # (k, n-1, m)
+        foot = t[..., None] * lane[:, :, None, :]
+        gap = np.sqrt(((to_opp - foot) ** 2).sum(-1))
+        gap = np.where((t > 0.0) & (t < 1.0), gap, np.inf).min(axis=-1)  # (k, n-1)
+        distance = np.sqrt(length2)
+        open_ = (distance >= PASS_RANGE[0]) & (distance <= PASS_RANGE[1]) & (gap >= LANE_CLEARANCE)
+        out = np.empty((len(c), mates.shape[1], PASS_LANE_VALUES))
+        out[:, :, 0] = np.minimum(gap, LANE_GAP_CAP) / LANE_GAP_CAP
+        out[:, :, 1] = open_
+        return out.reshape(len(c), -1)
 
     def _encode_many(self, view: TeamView) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`encode` for any number of agents, vectorised over them."""
@@ -370,6 +414,8 @@ class FeatureEncoder:
             values.append(self.spacing(view))
         if self.layout.memory:
             values += [0.0] * len(MEMORY)  # filled by encode()
+        if self.layout.pass_lanes:
+            values += [0.0] * (PASS_LANE_VALUES * (len(own_pos) - 1))  # filled by encode()
         return np.array([values], dtype=np.float32), np.array([mask], dtype=np.int8)
 
     def state(self, view: TeamView) -> np.ndarray:

@@ -13,6 +13,9 @@
   whose features end with the team's episode so far (``episode_memory``,
   :func:`envs.football.metrics.memory_values`): the mean position, the
   hold and move-kind shares the criteria judge, and the steps on the ball.
+* ``grf_5v5_v3``: ``grf_5v5_v1`` whose features end with each teammate's pass
+  lane (``pass_lanes``, :meth:`envs.football.features.FeatureEncoder.pass_lanes`):
+  how clear the line to it is and whether the 5v5 teacher could pass to it.
 * ``grf_single_player_v0`` / ``grf_two_player_v0`` (A.1): one or two of our
   outfield players against as many opponents and two goalkeepers, at most 400
   steps, ending at the first goal. Each episode draws a layout from its seed:
@@ -75,6 +78,7 @@ class FootballScenario:
     random_sides: bool
     roles: tuple[int, ...] = field(default=(CF,))  # outfield roles of a team, in slot order
     memory_features: bool = False  # the features end with the team's episode so far (metrics.memory_values)
+    pass_lane_features: bool = False  # ...and then with each teammate's pass lane (features.FeatureEncoder.pass_lanes)
 
     @property
     def players_per_team(self) -> int:
@@ -114,6 +118,8 @@ SINGLE_PLAYER_V4 = dataclasses.replace(SINGLE_PLAYER_V1, name="grf_single_player
 TWO_PLAYER_V3 = dataclasses.replace(TWO_PLAYER_V1, name="grf_two_player_v3", level="lcmsp_two_player_v3",
                                     memory_features=True)
 FIVE_V_FIVE_V2 = dataclasses.replace(FIVE_V_FIVE_V1, name="grf_5v5_v2", level="lcmsp_5v5_v2", memory_features=True)
+# The 5v5 v1 env with each teammate's pass lane in the features (the rewards and the simulation are v1's).
+FIVE_V_FIVE_V3 = dataclasses.replace(FIVE_V_FIVE_V1, name="grf_5v5_v3", level="lcmsp_5v5_v3", pass_lane_features=True)
 
 # The kick-off formation of the 5v5 scenario, own frame: (x, y) of RM, CF, LB, CB.
 KICK_OFF_TEAM = ((0.0, 0.02), (0.0, -0.02), (-0.1, -0.1), (-0.1, 0.1))

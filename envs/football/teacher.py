@@ -49,7 +49,7 @@ import numpy as np
 
 from envs.football import pitch
 from envs.football.features import (A_DRIBBLE, A_RELEASE_DIRECTION, A_RELEASE_DRIBBLE, A_RELEASE_SPRINT, A_SHORT_PASS,
-                                     A_SHOT, A_SPRINT, STICKY_DRIBBLE, STICKY_SPRINT)
+                                     A_SHOT, A_SPRINT, LANE_CLEARANCE, PASS_RANGE, STICKY_DRIBBLE, STICKY_SPRINT)
 from envs.football.team_view import OWNER_NONE, OWNER_OPP, OWNER_OWN
 
 IDLE = 0
@@ -611,9 +611,10 @@ class SquadSettings:
     soon as at 0.5: with a factor of 1 there the team held the ball on 0.48 of the steps against 0.42 at 0.5)."""
     pressed_pass: float = 0.05
     """...and, at any Pass above 0, as soon as an opponent is nearer than this."""
-    pass_range: tuple[float, float] = (0.08, 0.45)
-    """It passes only to a teammate this far away, with no opponent within ``lane_clearance`` of the line."""
-    lane_clearance: float = 0.04
+    pass_range: tuple[float, float] = PASS_RANGE
+    """It passes only to a teammate this far away, with no opponent within ``lane_clearance`` of the line (by
+    default the margins that ``grf_5v5_v3``'s pass-lane features call open)."""
+    lane_clearance: float = LANE_CLEARANCE
     pass_back: float = 0.05
     """In the opponents' half, when the carrier attacks (see ``shoot_from_goal``) and no opponent presses it, it
     passes only to a teammate at most this far behind it (a pass back from the edge of the final third undid
