@@ -1,0 +1,97 @@
+"""grf_5v5_v3: v1's features, then each teammate's pass lane, open exactly where the 5v5 teacher may pass."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from envs.football.features import LANE_GAP_CAP, PASS_LANE_VALUES, FeatureEncoder, FeatureLayout
+from envs.football.teacher import SquadSettings, _lane_clear
+
+
+def _view(own, opp, controlled):
+    return SimpleNamespace(own_pos=np.array(own, dtype=np.float32), opp_pos=np.array(opp, dtype=np.float32),
+                           controlled=np.array(controlled))
+
+
+def test_the_lanes_by_hand():
+    encoder = FeatureEncoder(FeatureLayout(3, 3, pass_lanes=True), 3000)
+    # The agent (slot 1) at the centre spot; the keeper far behind, a teammate 0.2 ahead.
+    own = [(-0.9, 0.0), (0.0, 0.0), (0.2, 0.0)]
+    lanes = encoder.pass_lanes(_view(own, [(0.1, 0.03), (-0.05, 0.0), (0.5, 0.0)], [1]))
+    (keeper_gap, keeper_open, mate_gap, mate_open), = lanes.tolist()
+    # Toward the mate, the opponent 0.03 off the line closes it; the one behind the agent and the one past the
+    # mate do not count.
+    assert mate_gap == pytest.approx(0.03 / LANE_GAP_CAP, abs=1e-6)
+    assert mate_open == 0.0
+    assert keeper_gap == 0.0  # (-0.05, 0) stands on the keeper's line
+    assert keeper_open == 0.0
+    lanes = encoder.pass_lanes(_view(own, [(0.1, 0.06), (0.5, 0.3), (0.6, -0.2)], [1]))
+    assert lanes[0, 2:].tolist() == pytest.approx([0.06 / LANE_GAP_CAP, 1.0])  # clear by more than 0.04: open
+    assert lanes[0, 0] == 1.0  # nobody beside the keeper's line: the capped gap
+
+
+def test_a_teammate_too_near_or_too_far_is_not_open():
+    encoder = FeatureEncoder(FeatureLayout(3, 3, pass_lanes=True), 3000)
+    empty = [(0.9, 0.4), (0.9, -0.4), (0.95, 0.0)]
+    near = encoder.pass_lanes(_view([(-0.9, 0.0), (0.0, 0.0), (0.05, 0.0)], empty, [1, 2]))
+    assert near[:, 3].tolist() == [0.0, 0.0]  # 0.05 apart, under the 0.08 of the range, both ways
+    far = encoder.pass_lanes(_view([(-0.9, 0.0), (0.0, 0.0), (0.0, 0.42)], empty, [1]))
+    assert far[0, 3] == 1.0  # 0.42: in range
+    farther = encoder.pass_lanes(_view([(-0.9, 0.0), (0.0, -0.1), (0.0, 0.42)], empty, [1]))
+    assert farther[0, 3] == 0.0  # 0.52: out of it
+
+
+def test_the_features_are_v1s_then_lanes_the_teacher_agrees_are_open():
+    import envs.football.grf_5v5_v1 as v1
+    import envs.football.grf_5v5_v3 as v3
+    from marl.imitation import load_teacher
+
+    with_lanes, without = v3.parallel_env(opponent="builtin_ai"), v1.parallel_env(opponent="builtin_ai")
+    obs, _ = with_lanes.reset(seed=3)
+    obs_old, _ = without.reset(seed=3)
+    teacher = load_teacher("grf-5v5", {})
+    teacher.reset()
+    squad = SquadSettings()
+    width = PASS_LANE_VALUES * (with_lanes.layout.n_own - 1)
+    seen = set()
+    for _ in range(150):
+        view = with_lanes.team_view("team_0")
+        for i, agent in enumerate(with_lanes.agents):
+            features = obs[agent]["observation"]
+            assert np.array_equal(features[:-width], obs_old[agent]["observation"])  # v1's, unchanged
+            me = int(view.controlled[i])
+            x, y = map(float, view.own_pos[me])
+            others = [j for j in range(len(view.own_pos)) if j != me]
+            for slot, j in enumerate(others):
+                mx, my = map(float, view.own_pos[j])
+                expected = (squad.pass_range[0] <= math.hypot(mx - x, my - y) <= squad.pass_range[1]
+                            and _lane_clear(view, x, y, mx, my, squad.lane_clearance))
+                assert features[-width + PASS_LANE_VALUES * slot + 1] == float(expected)
+                seen.add(expected)
+        actions = dict(zip(with_lanes.agents, np.atleast_1d(teacher.act(with_lanes)).tolist()))
+        obs, *_ = with_lanes.step(actions)
+        obs_old, *_ = without.step(actions)
+    assert seen == {True, False}
+    assert with_lanes.observation_space(with_lanes.possible_agents[0])["observation"].shape == (
+        without.observation_space(without.possible_agents[0])["observation"].shape[0] + width,)
+
+
+def test_v3_is_registered_and_passes_the_parallel_api_test():
+    import gymnasium
+    from pettingzoo.test import parallel_api_test
+
+    import envs.football.grf_5v5_v3 as v3
+    from envs import register_envs
+    from envs.scenarios import get_scenario
+
+    register_envs()
+    env = gymnasium.make("lcmsp/GRF5v5-v3")
+    obs, _ = env.reset(seed=0)
+    assert obs["observation"].shape[-1] == env.observation_space["observation"].shape[-1]
+    env.close()
+    assert 3 in get_scenario("grf-5v5").versions
+    parallel_api_test(v3.parallel_env(), num_cycles=20)
