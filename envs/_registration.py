@@ -10,6 +10,7 @@ _GYMNASIUM_IDS: dict[str, dict] = {
     "lcmsp/HighwayStyle-v2": {"entry_point": "envs.highway.style_env_v2:HighwayStyleEnvV2"},
     "lcmsp/HighwayStyle-v3": {"entry_point": "envs.highway.style_env_v3:HighwayStyleEnvV3"},
     "lcmsp/HighwayStyle-v4": {"entry_point": "envs.highway.style_env_v4:HighwayStyleEnvV4"},
+    "lcmsp/HighwayStyle-v5": {"entry_point": "envs.highway.style_env_v5:HighwayStyleEnvV5"},
     # Single-agent views of the football scenarios: one agent controls team_0 (envs/football/single_agent.py).
     "lcmsp/GRFSinglePlayer-v0": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_single_player_v0"}},
     "lcmsp/GRFTwoPlayer-v0": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_two_player_v0"}},

@@ -272,7 +272,9 @@ def scenarios() -> tuple[Scenario, ...]:
 def _highway_env(version: int, **kwargs: Any):
     from envs.highway.parallel import HighwayParallelEnv
 
-    if version == 4:
+    if version == 5:
+        from envs.highway.style_env_v5 import HighwayStyleEnvV5 as env_class
+    elif version == 4:
         from envs.highway.style_env_v4 import HighwayStyleEnvV4 as env_class
     elif version == 3:
         from envs.highway.style_env_v3 import HighwayStyleEnvV3 as env_class
@@ -380,7 +382,7 @@ FOOTBALL_FIELDS: Mapping[str, Any] = MappingProxyType({
 """The ``Scenario`` fields every GRF scenario shares (its env is a ``FootballStyleEnv``); ``**`` them in."""
 
 HIGHWAY_SCENARIO = register_scenario(Scenario(
-    name="highway", spec=HIGHWAY, versions=(0, 1, 2, 3, 4), env_factory=_highway_env, learner_team="ego", n_actions=5,
+    name="highway", spec=HIGHWAY, versions=(0, 1, 2, 3, 4, 5), env_factory=_highway_env, learner_team="ego", n_actions=5,
     # Table 3. The needed gaps come from envs/highway/metrics.py's Table 10 ranges: speed high starts at
     # 27.5 m/s and low ends at 22.5; TTC 8.5 against 7.5 s; lane changes 6 against 1.5 per minute; a lane
     # group's criterion share (0.5 for one lane, 0.75 for the two middle ones) less its share of the road.
@@ -394,7 +396,7 @@ HIGHWAY_SCENARIO = register_scenario(Scenario(
         "lane_right": Indicator("share_right", "in right lane ratio", "%", _PERCENT, needed=0.25),
     },
     teacher="envs.highway.driver:StyleDriver",
-    teacher_version=2,  # v3's and v4's shield would filter the driver's actions; v2 measures the driver alone
+    teacher_version=2,  # v3's to v5's shield would filter the driver's actions; v2 measures the driver alone
     adapter="one_agent", stats_reader=_highway_stats, mark_reader=_highway_mark, since_reader=_highway_since,
     metrics_reader=_highway_metrics, criteria=_highway_criteria, precondition=_no_crash,
     description=(

@@ -16,10 +16,16 @@ scripted driver (:mod:`envs.highway.driver`), from the simulation's state:
 * **Speeding up** without room ahead for the faster speed (``brake_gap_m`` plus
   ``faster_headway_s`` of it plus ``faster_closing_s`` of the closing speed it
   would have) becomes IDLE.
+* **Steering** (``steer``, off by default; ``lcmsp/HighwayStyle-v5`` turns it on).
+  The ego's slowest target speed is 20 m/s, so braking cannot stop it closing on
+  a car ahead that drives slower: without steering it follows that car pressing
+  SLOWER until it hits it (every crash of the v4 policy at Speed 1 in 48 drives
+  was of this kind). With ``steer``, once such a car is within ``steer_gap_m`` or
+  ``steer_ttc_s``, any action becomes a change into the neighbouring lane that
+  clears the lane-change margins (the one with more room ahead), while one does.
 
-It does not steer: a car slower than the ego's lowest target speed (20 m/s) can
-still be hit when no neighbouring lane is open, and a car behind can still run
-into the ego.
+Without steering, a car slower than the ego's lowest target speed can still be
+hit when no neighbouring lane is open, and a car behind can still run into the ego.
 """
 
 from __future__ import annotations
@@ -98,6 +104,12 @@ class ShieldSettings:
     """Speed up only with a gap ahead of ``brake_gap_m`` plus this many seconds at the faster speed..."""
     faster_closing_s: float = 1.0
     """...plus this many seconds of the closing speed the faster speed would have on the car ahead."""
+    steer: bool = False
+    """Change lanes away from a car ahead that braking cannot keep clear of (module docstring)."""
+    steer_gap_m: float = 15.0
+    """Steer once such a car is nearer than this (bumper to bumper)..."""
+    steer_ttc_s: float = 4.0
+    """...or the time to collision with it is under this."""
 
 
 def brake_needed(own: LaneView, speed: float, settings: ShieldSettings) -> bool:
@@ -112,6 +124,24 @@ def room_to_speed_up(own: LaneView, faster_mps: float, settings: ShieldSettings)
     s = settings
     closing = max(faster_mps - own.front_speed, 0.0) if np.isfinite(own.front_speed) else 0.0
     return own.front_gap > s.brake_gap_m + s.faster_headway_s * faster_mps + s.faster_closing_s * closing
+
+
+def braking_cannot_keep_clear(own: LaneView, speed: float, slowest_mps: float, settings: ShieldSettings) -> bool:
+    """Whether the car ahead drives slower than the ego can (``slowest_mps``) and is within the steering margins."""
+    if not own.front_speed < slowest_mps:
+        return False
+    closing = speed - own.front_speed
+    ttc = own.front_gap / closing if closing > 0 else np.inf
+    return own.front_gap < settings.steer_gap_m or ttc < settings.steer_ttc_s
+
+
+def escape_lane(lanes: list[LaneView], speed: float, settings: ShieldSettings, asked: int) -> int | None:
+    """LANE_LEFT or LANE_RIGHT into the neighbouring lane that clears the lane-change margins (more room ahead
+    first, then the side ``asked`` names, then the left), or None when neither does."""
+    open_sides = [(lane.front_gap, action == asked, action == LANE_LEFT, action)
+                  for action, lane in ((LANE_LEFT, lanes[0]), (LANE_RIGHT, lanes[2]))
+                  if lane.clears(speed, settings.front_margin_m, settings.rear_margin_m)]
+    return max(open_sides)[3] if open_sides else None
 
 
 class SafetyShield:
@@ -130,6 +160,11 @@ class SafetyShield:
             if target.clears(speed, s.front_margin_m, s.rear_margin_m):
                 return action  # a safe change, an escape from a closing car included
             action = IDLE
+        if s.steer and ego.target_lane_index == ego.lane_index and braking_cannot_keep_clear(
+                lanes[1], speed, float(min(ego.target_speeds)), s):
+            escape = escape_lane(lanes, speed, s, action)
+            if escape is not None:
+                return escape
         if brake_needed(lanes[1], speed, s):
             return SLOWER
         if action == FASTER:
