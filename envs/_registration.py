@@ -21,6 +21,7 @@ _GYMNASIUM_IDS: dict[str, dict] = {
     "lcmsp/GRFSinglePlayer-v4": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_single_player_v4"}},
     "lcmsp/GRFTwoPlayer-v2": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_two_player_v2"}},
     "lcmsp/GRFTwoPlayer-v3": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_two_player_v3"}},
+    "lcmsp/GRFTwoPlayer-v4": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_two_player_v4"}},
     "lcmsp/GRF5v5-v0": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_5v5_v0"}},
     "lcmsp/GRF5v5-v1": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_5v5_v1"}},
     "lcmsp/GRF5v5-v2": {"entry_point": _FOOTBALL_TEAM_ENV, "kwargs": {"scenario": "grf_5v5_v2"}},

@@ -437,7 +437,7 @@ SINGLE_PLAYER_SCENARIO = register_scenario(Scenario(
 ))
 
 TWO_PLAYER_SCENARIO = register_scenario(Scenario(
-    name="grf-two-player", spec=GRF_TWO_PLAYER, versions=(0, 1, 2, 3),
+    name="grf-two-player", spec=GRF_TWO_PLAYER, versions=(0, 1, 2, 3, 4),
     env_factory=football_env_factory("envs.football.grf_two_player_v{}"), learner_team="team_0", n_actions=19,
     indicators={
         "hold_ball": _option("hold_ball", "hold-ball ratio", "%", _PERCENT),

@@ -95,3 +95,43 @@ def test_v3_is_registered_and_passes_the_parallel_api_test():
     env.close()
     assert 3 in get_scenario("grf-5v5").versions
     parallel_api_test(v3.parallel_env(), num_cycles=20)
+
+
+def test_two_player_v4_is_v3_then_lanes_open_by_the_two_player_teachers_margins():
+    import envs.football.grf_two_player_v3 as v3
+    import envs.football.grf_two_player_v4 as v4
+    from envs.football.teacher import TeamSettings
+    from envs.scenarios import get_scenario
+    from marl.imitation import load_teacher
+
+    team = TeamSettings()
+    assert (v4.SCENARIO.pass_range, v4.SCENARIO.lane_clearance) == (team.pass_range, team.lane_clearance)
+    assert 4 in get_scenario("grf-two-player").versions
+    with_lanes, without = v4.parallel_env(), v3.parallel_env()
+    style = {"styles": {agent: with_lanes.spec.to_vector({"pass": 1.0}, fill_neutral=True)
+                        for agent in with_lanes.possible_agents}}
+    obs, _ = with_lanes.reset(seed=5, options=style)
+    obs_old, _ = without.reset(seed=5, options=style)
+    teacher = load_teacher("grf-two-player", {})
+    teacher.reset()
+    width = PASS_LANE_VALUES * (with_lanes.layout.n_own - 1)
+    seen = set()
+    for _ in range(150):
+        if not with_lanes.agents:
+            break
+        view = with_lanes.team_view("team_0")
+        for i, agent in enumerate(with_lanes.agents):
+            features = obs[agent]["observation"]
+            assert np.array_equal(features[:-width], obs_old[agent]["observation"])  # v3's, unchanged
+            me = int(view.controlled[i])
+            x, y = map(float, view.own_pos[me])
+            for slot, j in enumerate(j for j in range(len(view.own_pos)) if j != me):
+                mx, my = map(float, view.own_pos[j])
+                expected = (team.pass_range[0] <= math.hypot(mx - x, my - y) <= team.pass_range[1]
+                            and _lane_clear(view, x, y, mx, my, team.lane_clearance))
+                assert features[-width + PASS_LANE_VALUES * slot + 1] == float(expected)
+                seen.add(expected)
+        actions = dict(zip(with_lanes.agents, np.atleast_1d(teacher.act(with_lanes)).tolist()))
+        obs, *_ = with_lanes.step(actions)
+        obs_old, *_ = without.step(actions)
+    assert seen == {True, False}

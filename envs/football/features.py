@@ -80,6 +80,8 @@ class FeatureLayout:
     n_opp: int
     memory: bool = False  # the episode_memory group
     pass_lanes: bool = False  # the pass_lanes group, last
+    pass_range: tuple[float, float] = PASS_RANGE  # a teammate is open this far away...
+    lane_clearance: float = LANE_CLEARANCE  # ...with no opponent this near its lane
 
     @property
     def groups(self) -> tuple[tuple[str, int], ...]:
@@ -281,7 +283,8 @@ class FeatureEncoder:
         gap = np.sqrt(((to_opp - foot) ** 2).sum(-1))
         gap = np.where((t > 0.0) & (t < 1.0), gap, np.inf).min(axis=-1)  # (k, n-1)
         distance = np.sqrt(length2)
-        open_ = (distance >= PASS_RANGE[0]) & (distance <= PASS_RANGE[1]) & (gap >= LANE_CLEARANCE)
+        (near, far), clearance = self.layout.pass_range, self.layout.lane_clearance
+        open_ = (distance >= near) & (distance <= far) & (gap >= clearance)
         out = np.empty((len(c), mates.shape[1], PASS_LANE_VALUES))
         out[:, :, 0] = np.minimum(gap, LANE_GAP_CAP) / LANE_GAP_CAP
         out[:, :, 1] = open_

@@ -136,7 +136,8 @@ class FootballStyleEnv(ParallelEnv):
         self._team_slice = [slice(t * n, (t + 1) * n) for t in range(len(self.teams))]
 
         self.layout = FeatureLayout(n_own=scenario.players_per_team, n_opp=scenario.players_per_team,
-                                    memory=scenario.memory_features, pass_lanes=scenario.pass_lane_features)
+                                    memory=scenario.memory_features, pass_lanes=scenario.pass_lane_features,
+                                    pass_range=scenario.pass_range, lane_clearance=scenario.lane_clearance)
         self._encoder = FeatureEncoder(self.layout, scenario.game_duration)
         self._events = EventDetector(self._encoder.spacing)
         self.rewards = RewardModel(scenario.reward_terms, self.spec)

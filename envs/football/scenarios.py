@@ -16,6 +16,9 @@
 * ``grf_5v5_v3``: ``grf_5v5_v1`` whose features end with each teammate's pass
   lane (``pass_lanes``, :meth:`envs.football.features.FeatureEncoder.pass_lanes`):
   how clear the line to it is and whether the 5v5 teacher could pass to it.
+* ``grf_two_player_v4``: ``grf_two_player_v3`` (the episode memory) whose
+  features also end with the pass lanes, open where the two-player teacher
+  may pass (its ``TeamSettings.pass_range`` and ``lane_clearance``).
 * ``grf_single_player_v0`` / ``grf_two_player_v0`` (A.1): one or two of our
   outfield players against as many opponents and two goalkeepers, at most 400
   steps, ending at the first goal. Each episode draws a layout from its seed:
@@ -36,6 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from envs.football.engine import register_scenario
+from envs.football.features import LANE_CLEARANCE, PASS_RANGE
 from envs.football.rewards import TERMS_5V5, TERMS_SINGLE_PLAYER, TERMS_TWO_PLAYER, RewardTerm
 from envs.football.rewards_v1 import TERMS_5V5_V1, TERMS_SINGLE_PLAYER_V1, TERMS_TWO_PLAYER_V1
 from envs.football.rewards_v2 import TERMS_SINGLE_PLAYER_V2, TERMS_TWO_PLAYER_V2
@@ -79,6 +83,8 @@ class FootballScenario:
     roles: tuple[int, ...] = field(default=(CF,))  # outfield roles of a team, in slot order
     memory_features: bool = False  # the features end with the team's episode so far (metrics.memory_values)
     pass_lane_features: bool = False  # ...and then with each teammate's pass lane (features.FeatureEncoder.pass_lanes)
+    pass_range: tuple[float, float] = PASS_RANGE  # a lane is open to a teammate this far away...
+    lane_clearance: float = LANE_CLEARANCE  # ...with no opponent this near the line
 
     @property
     def players_per_team(self) -> int:
@@ -120,6 +126,9 @@ TWO_PLAYER_V3 = dataclasses.replace(TWO_PLAYER_V1, name="grf_two_player_v3", lev
 FIVE_V_FIVE_V2 = dataclasses.replace(FIVE_V_FIVE_V1, name="grf_5v5_v2", level="lcmsp_5v5_v2", memory_features=True)
 # The 5v5 v1 env with each teammate's pass lane in the features (the rewards and the simulation are v1's).
 FIVE_V_FIVE_V3 = dataclasses.replace(FIVE_V_FIVE_V1, name="grf_5v5_v3", level="lcmsp_5v5_v3", pass_lane_features=True)
+# The two-player memory env with the pass lanes too, open by the two-player teacher's margins (TeamSettings).
+TWO_PLAYER_V4 = dataclasses.replace(TWO_PLAYER_V3, name="grf_two_player_v4", level="lcmsp_two_player_v4",
+                                    pass_lane_features=True, pass_range=(0.06, 0.4), lane_clearance=0.03)
 
 # The kick-off formation of the 5v5 scenario, own frame: (x, y) of RM, CF, LB, CB.
 KICK_OFF_TEAM = ((0.0, 0.02), (0.0, -0.02), (-0.1, -0.1), (-0.1, 0.1))
