@@ -12,7 +12,8 @@
 # -TEACHER_BALANCE (default 0, the plain cross-entropy; 0.5, which counts its rare brakes and escapes more, crashed more
 # on 2026-12-20); TEACHER=0 (the default) fine-tunes on the rewards alone. ENV_VERSION=3 fine-tunes behind the safety
 # shield (docs/highway.md); the kickstarted v3 run: ENV_VERSION=3 TEACHER=0.5. ENV_VERSION=4: v3 with a TTC term that
-# also pays for a short headway (IMITATE_DIR may name a v3 run to start from: same observation).
+# also pays for a short headway (IMITATE_DIR may name a v3 run to start from: same observation). ENV_VERSION=5: v4
+# whose shield also steers out of the lane of a car slower than the ego can drive (a v4 run starts it).
 # Usage: [RUN_DIR=runs/highway-imitate-ppo] [IMITATE_DIR=runs/highway-imitate] [UPDATES=N] [THREADS=1] [TEACHER=w]
 #        ./scripts/train_highway_imitation.sh [overrides for lcmsp train]
 set -euo pipefail
