@@ -14,7 +14,9 @@ sorts each crash by the state of the road in its last ``--window`` steps, from t
 The first kind is what ``lcmsp/HighwayStyle-v5``'s steering shield removes (docs/highway.md, "v5").
 
     .venv/bin/python benchmarks/highway_crashes.py [--policy checkpoints/highway] [--env-version V]
-        [--episodes 48] [--seed 1000] [--window 10]
+        [--episodes 48] [--seed 1000] [--window 10] [--steer-gap M --steer-ttc S]
+
+``--steer-gap`` / ``--steer-ttc`` set v5's steering margins (``ShieldSettings.steer_gap_m`` / ``steer_ttc_s``).
 
 Prints each crash (drive, target, step, the ego's speed and the car it hit) and the counts per kind, then
 ends with ``RESULT highway_speed1_crash_share <share>``: the share of the drives that crashed.
@@ -45,6 +47,8 @@ def _parse() -> argparse.Namespace:
     parser.add_argument("--episodes", type=int, default=48, help="drives; drive i asks for TARGETS[i %% 6]")
     parser.add_argument("--seed", type=int, default=1000, help="drive i uses seed + i")
     parser.add_argument("--window", type=int, default=10, help="steps before a crash that its kind looks at")
+    parser.add_argument("--steer-gap", type=float, default=None, help="v5: steer once the slower car is this near (m)")
+    parser.add_argument("--steer-ttc", type=float, default=None, help="v5: ...or this many seconds from it")
     args = parser.parse_args()
     if args.episodes < 1 or args.window < 1:
         parser.error("--episodes and --window must be at least 1")
@@ -68,10 +72,19 @@ def main() -> None:
     scenario = get_scenario("highway")
     policy = load_policy(args.policy, "highway")
     version = args.env_version if args.env_version is not None else getattr(policy, "env_version", 2)
-    env = scenario.make_env(scenario.check_version(version))
+    steering = {}
+    if args.steer_gap is not None or args.steer_ttc is not None:
+        if version < 5:
+            raise SystemExit(f"--steer-gap / --steer-ttc set v5's steering shield; v{version} does not steer")
+        default = ShieldSettings()
+        steering = {"shield": ShieldSettings(steer=True, steer_gap_m=args.steer_gap or default.steer_gap_m,
+                                             steer_ttc_s=args.steer_ttc or default.steer_ttc_s)}
+    env = scenario.make_env(scenario.check_version(version), **steering)
     inner = env.inner
+    shield = inner.config.shield if hasattr(inner.config, "shield") else None
     print(f"{args.policy} on lcmsp/HighwayStyle-v{version}, {args.episodes} drives at Speed 1 "
-          f"(seeds {args.seed}-{args.seed + args.episodes - 1})")
+          f"(seeds {args.seed}-{args.seed + args.episodes - 1})"
+          + (f"; steering within {shield.steer_gap_m:g} m or {shield.steer_ttc_s:g} s" if shield and shield.steer else ""))
     counts = dict.fromkeys(KINDS, 0)
     crashes = 0
     for i in range(args.episodes):

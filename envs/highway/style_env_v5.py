@@ -8,7 +8,10 @@ docs/highway.md, "v5") were of that kind, and in 2 of them a neighbouring lane
 was open all along. v5's shield (:mod:`envs.highway.shield`, ``steer``) changes
 into the neighbouring lane that clears its lane-change margins once such a car
 is within 15 m or 4 s; the change counts as an override (``shield`` term,
-``info["shielded"]``) like every other.
+``info["shielded"]``) like every other. It removes that crash and not the
+risk: on the same drives the v4 policy crashed as often on v5 (4 of 48), the
+ego meeting such cars with both neighbouring lanes taken
+(``benchmarks/highway_crashes.py``).
 
 Everything else (observation, simulation, reward terms and their names, metrics,
 criteria) is v4's, so a v4 policy plays v5 and starts a v5 run (``--init_from``).
