@@ -23,6 +23,8 @@ scripted driver (:mod:`envs.highway.driver`), from the simulation's state:
   was of this kind). With ``steer``, once such a car is within ``steer_gap_m`` or
   ``steer_ttc_s``, any action becomes a change into the neighbouring lane that
   clears the lane-change margins (the one with more room ahead), while one does.
+  Measured, it removes that crash and not the risk: the drives it changes meet
+  such cars with both neighbouring lanes taken (docs/highway.md, "v5").
 
 Without steering, a car slower than the ego's lowest target speed can still be
 hit when no neighbouring lane is open, and a car behind can still run into the ego.
