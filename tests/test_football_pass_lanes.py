@@ -12,6 +12,32 @@ from envs.football.features import LANE_GAP_CAP, PASS_LANE_VALUES, FeatureEncode
 from envs.football.teacher import SquadSettings, _lane_clear
 
 
+def _flags_match_the_rule(with_lanes, without, obs, obs_old, teacher, pass_range, clearance, steps=150):
+    """Steps both envs with ``teacher``'s actions; at every step each agent's features are ``without``'s, then
+    lanes whose open flags are ``pass_range`` and ``_lane_clear(clearance)``. The flag values seen."""
+    width = PASS_LANE_VALUES * (with_lanes.layout.n_own - 1)
+    seen = set()
+    for _ in range(steps):
+        if not with_lanes.agents:
+            break
+        view = with_lanes.team_view("team_0")
+        for i, agent in enumerate(with_lanes.agents):
+            features = obs[agent]["observation"]
+            assert np.array_equal(features[:-width], obs_old[agent]["observation"])  # the version before, unchanged
+            me = int(view.controlled[i])
+            x, y = map(float, view.own_pos[me])
+            for slot, j in enumerate(j for j in range(len(view.own_pos)) if j != me):
+                mx, my = map(float, view.own_pos[j])
+                expected = (pass_range[0] <= math.hypot(mx - x, my - y) <= pass_range[1]
+                            and _lane_clear(view, x, y, mx, my, clearance))
+                assert features[-width + PASS_LANE_VALUES * slot + 1] == float(expected)
+                seen.add(expected)
+        actions = dict(zip(with_lanes.agents, np.atleast_1d(teacher.act(with_lanes)).tolist()))
+        obs, *_ = with_lanes.step(actions)
+        obs_old, *_ = without.step(actions)
+    return seen
+
+
 def _view(own, opp, controlled):
     return SimpleNamespace(own_pos=np.array(own, dtype=np.float32), opp_pos=np.array(opp, dtype=np.float32),
                            controlled=np.array(controlled))
@@ -57,24 +83,7 @@ def test_the_features_are_v1s_then_lanes_the_teacher_agrees_are_open():
     teacher.reset()
     squad = SquadSettings()
     width = PASS_LANE_VALUES * (with_lanes.layout.n_own - 1)
-    seen = set()
-    for _ in range(150):
-        view = with_lanes.team_view("team_0")
-        for i, agent in enumerate(with_lanes.agents):
-            features = obs[agent]["observation"]
-            assert np.array_equal(features[:-width], obs_old[agent]["observation"])  # v1's, unchanged
-            me = int(view.controlled[i])
-            x, y = map(float, view.own_pos[me])
-            others = [j for j in range(len(view.own_pos)) if j != me]
-            for slot, j in enumerate(others):
-                mx, my = map(float, view.own_pos[j])
-                expected = (squad.pass_range[0] <= math.hypot(mx - x, my - y) <= squad.pass_range[1]
-                            and _lane_clear(view, x, y, mx, my, squad.lane_clearance))
-                assert features[-width + PASS_LANE_VALUES * slot + 1] == float(expected)
-                seen.add(expected)
-        actions = dict(zip(with_lanes.agents, np.atleast_1d(teacher.act(with_lanes)).tolist()))
-        obs, *_ = with_lanes.step(actions)
-        obs_old, *_ = without.step(actions)
+    seen = _flags_match_the_rule(with_lanes, without, obs, obs_old, teacher, squad.pass_range, squad.lane_clearance)
     assert seen == {True, False}
     assert with_lanes.observation_space(with_lanes.possible_agents[0])["observation"].shape == (
         without.observation_space(without.possible_agents[0])["observation"].shape[0] + width,)
@@ -114,24 +123,5 @@ def test_two_player_v4_is_v3_then_lanes_open_by_the_two_player_teachers_margins(
     obs_old, _ = without.reset(seed=5, options=style)
     teacher = load_teacher("grf-two-player", {})
     teacher.reset()
-    width = PASS_LANE_VALUES * (with_lanes.layout.n_own - 1)
-    seen = set()
-    for _ in range(150):
-        if not with_lanes.agents:
-            break
-        view = with_lanes.team_view("team_0")
-        for i, agent in enumerate(with_lanes.agents):
-            features = obs[agent]["observation"]
-            assert np.array_equal(features[:-width], obs_old[agent]["observation"])  # v3's, unchanged
-            me = int(view.controlled[i])
-            x, y = map(float, view.own_pos[me])
-            for slot, j in enumerate(j for j in range(len(view.own_pos)) if j != me):
-                mx, my = map(float, view.own_pos[j])
-                expected = (team.pass_range[0] <= math.hypot(mx - x, my - y) <= team.pass_range[1]
-                            and _lane_clear(view, x, y, mx, my, team.lane_clearance))
-                assert features[-width + PASS_LANE_VALUES * slot + 1] == float(expected)
-                seen.add(expected)
-        actions = dict(zip(with_lanes.agents, np.atleast_1d(teacher.act(with_lanes)).tolist()))
-        obs, *_ = with_lanes.step(actions)
-        obs_old, *_ = without.step(actions)
+    seen = _flags_match_the_rule(with_lanes, without, obs, obs_old, teacher, team.pass_range, team.lane_clearance)
     assert seen == {True, False}
