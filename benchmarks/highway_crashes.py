@@ -52,6 +52,9 @@ def _parse() -> argparse.Namespace:
     args = parser.parse_args()
     if args.episodes < 1 or args.window < 1:
         parser.error("--episodes and --window must be at least 1")
+    for name in ("steer_gap", "steer_ttc"):
+        if getattr(args, name) is not None and getattr(args, name) <= 0:
+            parser.error(f"--{name.replace('_', '-')} must be positive")
     return args
 
 
@@ -77,8 +80,9 @@ def main() -> None:
         if version < 5:
             raise SystemExit(f"--steer-gap / --steer-ttc set v5's steering shield; v{version} does not steer")
         default = ShieldSettings()
-        steering = {"shield": ShieldSettings(steer=True, steer_gap_m=args.steer_gap or default.steer_gap_m,
-                                             steer_ttc_s=args.steer_ttc or default.steer_ttc_s)}
+        gap = default.steer_gap_m if args.steer_gap is None else args.steer_gap
+        ttc = default.steer_ttc_s if args.steer_ttc is None else args.steer_ttc
+        steering = {"shield": ShieldSettings(steer=True, steer_gap_m=gap, steer_ttc_s=ttc)}
     env = scenario.make_env(scenario.check_version(version), **steering)
     inner = env.inner
     shield = inner.config.shield if hasattr(inner.config, "shield") else None
