@@ -67,6 +67,8 @@ PASS_RANGE = (0.08, 0.45)
 """A teammate is open at this distance from the agent (pitch units)..."""
 LANE_CLEARANCE = 0.04
 """...with no opponent nearer than this to the line between them."""
+TWO_PLAYER_PASS_RANGE, TWO_PLAYER_LANE_CLEARANCE = (0.06, 0.4), 0.03
+"""The same margins for the two-player teacher (``TeamSettings``) and ``grf_two_player_v4``'s lanes."""
 LANE_GAP_CAP = 0.2
 """The lane's gap is given up to this distance (then divided by it)."""
 PASS_LANE_VALUES = 2  # per teammate: the lane's gap, open

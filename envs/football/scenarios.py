@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from envs.football.engine import register_scenario
-from envs.football.features import LANE_CLEARANCE, PASS_RANGE
+from envs.football.features import LANE_CLEARANCE, PASS_RANGE, TWO_PLAYER_LANE_CLEARANCE, TWO_PLAYER_PASS_RANGE
 from envs.football.rewards import TERMS_5V5, TERMS_SINGLE_PLAYER, TERMS_TWO_PLAYER, RewardTerm
 from envs.football.rewards_v1 import TERMS_5V5_V1, TERMS_SINGLE_PLAYER_V1, TERMS_TWO_PLAYER_V1
 from envs.football.rewards_v2 import TERMS_SINGLE_PLAYER_V2, TERMS_TWO_PLAYER_V2
@@ -128,7 +128,8 @@ FIVE_V_FIVE_V2 = dataclasses.replace(FIVE_V_FIVE_V1, name="grf_5v5_v2", level="l
 FIVE_V_FIVE_V3 = dataclasses.replace(FIVE_V_FIVE_V1, name="grf_5v5_v3", level="lcmsp_5v5_v3", pass_lane_features=True)
 # The two-player memory env with the pass lanes too, open by the two-player teacher's margins (TeamSettings).
 TWO_PLAYER_V4 = dataclasses.replace(TWO_PLAYER_V3, name="grf_two_player_v4", level="lcmsp_two_player_v4",
-                                    pass_lane_features=True, pass_range=(0.06, 0.4), lane_clearance=0.03)
+                                    pass_lane_features=True, pass_range=TWO_PLAYER_PASS_RANGE,
+                                    lane_clearance=TWO_PLAYER_LANE_CLEARANCE)
 
 # The kick-off formation of the 5v5 scenario, own frame: (x, y) of RM, CF, LB, CB.
 KICK_OFF_TEAM = ((0.0, 0.02), (0.0, -0.02), (-0.1, -0.1), (-0.1, 0.1))

@@ -49,7 +49,8 @@ import numpy as np
 
 from envs.football import pitch
 from envs.football.features import (A_DRIBBLE, A_RELEASE_DIRECTION, A_RELEASE_DRIBBLE, A_RELEASE_SPRINT, A_SHORT_PASS,
-                                     A_SHOT, A_SPRINT, LANE_CLEARANCE, PASS_RANGE, STICKY_DRIBBLE, STICKY_SPRINT)
+                                     A_SHOT, A_SPRINT, LANE_CLEARANCE, PASS_RANGE, STICKY_DRIBBLE, STICKY_SPRINT,
+                                     TWO_PLAYER_LANE_CLEARANCE, TWO_PLAYER_PASS_RANGE)
 from envs.football.team_view import OWNER_NONE, OWNER_OPP, OWNER_OWN
 
 IDLE = 0
@@ -424,9 +425,9 @@ class TeamSettings:
     policy sees (the nearest opponent's distance), where the steps on the ball are not in its features..."""
     hold_pass_pressure: float = 0.0
     """...and this near when Hold Ball is asked too."""
-    pass_range: tuple[float, float] = (0.06, 0.4)
+    pass_range: tuple[float, float] = TWO_PLAYER_PASS_RANGE
     """It passes only to a teammate this far away..."""
-    lane_clearance: float = 0.03
+    lane_clearance: float = TWO_PLAYER_LANE_CLEARANCE
     """...with no opponent within this of the line between them."""
     support_distance: float = 0.18
     """With Pass asked, the teammate stands about this far from the carrier, where opponents are fewest..."""

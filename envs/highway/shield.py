@@ -57,6 +57,11 @@ class LaneView:
         """How fast the ego closes on the car ahead in this lane (0 with none, or when it pulls away)."""
         return max(speed - self.front_speed, 0.0) if np.isfinite(self.front_speed) else 0.0
 
+    def ttc_front(self, speed: float) -> float:
+        """Seconds until the ego at ``speed`` reaches the car ahead in this lane (inf when it does not close)."""
+        closing = speed - self.front_speed
+        return self.front_gap / closing if closing > 0 else np.inf
+
     def closing_rear(self, speed: float) -> float:
         """How fast the car behind in this lane closes on the ego (0 with none, or when it falls back)."""
         return max(self.rear_speed - speed, 0.0) if np.isfinite(self.rear_speed) else 0.0
@@ -116,9 +121,7 @@ class ShieldSettings:
 
 def brake_needed(own: LaneView, speed: float, settings: ShieldSettings) -> bool:
     """Whether the car ahead in the ego's lane is within the braking margins."""
-    closing = speed - own.front_speed
-    ttc = own.front_gap / closing if closing > 0 else np.inf
-    return ttc < settings.brake_ttc_s or own.front_gap < settings.brake_gap_m
+    return own.ttc_front(speed) < settings.brake_ttc_s or own.front_gap < settings.brake_gap_m
 
 
 def room_to_speed_up(own: LaneView, faster_mps: float, settings: ShieldSettings) -> bool:
@@ -130,11 +133,8 @@ def room_to_speed_up(own: LaneView, faster_mps: float, settings: ShieldSettings)
 
 def braking_cannot_keep_clear(own: LaneView, speed: float, slowest_mps: float, settings: ShieldSettings) -> bool:
     """Whether the car ahead drives slower than the ego can (``slowest_mps``) and is within the steering margins."""
-    if not own.front_speed < slowest_mps:
-        return False
-    closing = speed - own.front_speed
-    ttc = own.front_gap / closing if closing > 0 else np.inf
-    return own.front_gap < settings.steer_gap_m or ttc < settings.steer_ttc_s
+    return own.front_speed < slowest_mps and (
+        own.front_gap < settings.steer_gap_m or own.ttc_front(speed) < settings.steer_ttc_s)
 
 
 def escape_lane(lanes: list[LaneView], speed: float, settings: ShieldSettings, asked: int) -> int | None:
